@@ -1,0 +1,74 @@
+import time
+
+import numpy as np
+import pytest
+
+import tvad_mini as tv
+
+
+@pytest.fixture
+def env():
+    return tv.make_env("moving_block")
+
+
+def test_shapes_and_consistency(env):
+    data = tv.collect(env, n_traj=30, horizon=7, seed=0)
+    assert data.states.shape == (30, 8, 2)
+    assert data.obs.shape == (30, 8, 8, 12)
+    assert data.actions.shape == (30, 7, 2)
+    np.testing.assert_array_equal(data.obs[:, 3], env.observe(data.states[:, 3]))
+    np.testing.assert_array_equal(data.states[:, 4], env.step(data.states[:, 3], data.actions[:, 3]))
+    assert set(np.unique(data.actions)) <= set(range(-3, 4))
+
+
+def test_seeded(env):
+    a, b, c = (tv.collect(env, 20, 5, seed=s) for s in (1, 1, 2))
+    np.testing.assert_array_equal(a.states, b.states)
+    assert not np.array_equal(a.states, c.states)
+
+
+def test_actions_cover_the_box(env):
+    data = tv.collect(env, 200, 10, seed=0)
+    assert set(np.unique(data.actions)) == set(range(-3, 4))
+
+
+def test_split_is_disjoint_and_seeded(env):
+    data = tv.collect(env, 50, 4, seed=0)
+    train, test = data.split(0.2, seed=3)
+    assert (train.n_traj, test.n_traj) == (40, 10)
+    rows = {r.tobytes() for r in data.states}
+    assert {r.tobytes() for r in train.states} | {r.tobytes() for r in test.states} <= rows
+    np.testing.assert_array_equal(test.states, data.split(0.2, seed=3)[1].states)
+    with pytest.raises(ValueError, match="test_fraction"):
+        data.split(1.5)
+
+
+def test_save_load_round_trip(env, tmp_path):
+    data = tv.collect(env, 10, 5, seed=0)
+    path = tmp_path / "d.npz"
+    data.save(path)
+    back = tv.Trajectories.load(path)
+    for name in ("states", "obs", "actions"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(data, name))
+    assert [p.name for p in tmp_path.iterdir()] == ["d.npz"]   # no temporary file left
+
+
+def test_load_rejects_foreign_files(tmp_path):
+    other = tmp_path / "other.npz"
+    np.savez(other, x=np.zeros(3))
+    with pytest.raises(ValueError, match="missing"):
+        tv.Trajectories.load(other)
+    junk = tmp_path / "junk.npz"
+    junk.write_bytes(b"not a zip file")
+    with pytest.raises(ValueError, match="not a readable Trajectories file"):
+        tv.Trajectories.load(junk)
+
+
+def test_mismatched_arrays_are_refused():
+    with pytest.raises(ValueError, match="Trajectories needs"):
+        tv.Trajectories(np.zeros((2, 5, 2)), np.zeros((2, 5, 8, 12)), np.zeros((2, 5, 2)))
+
+
+def test_bad_sizes(env):
+    with pytest.raises(ValueError, match="n_traj and horizon"):
+        tv.collect(env, 0, 5)

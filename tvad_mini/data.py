@@ -1,0 +1,97 @@
+"""Random-action trajectories of a world, and their storage as .npz files."""
+from __future__ import annotations
+
+import os
+import tempfile
+import zipfile
+from dataclasses import dataclass
+
+import numpy as np
+
+from .envs.base import Env, as_rng
+
+
+@dataclass(frozen=True)
+class Trajectories:
+    """N trajectories of T steps.
+
+    states  (N, T+1, state_dim)
+    obs     (N, T+1, *obs_shape) float32
+    actions (N, T, action_dim)
+    """
+
+    states: np.ndarray
+    obs: np.ndarray
+    actions: np.ndarray
+
+    def __post_init__(self):
+        n, t1 = self.states.shape[:2]
+        if self.states.ndim != 3 or self.obs.shape[:2] != (n, t1) or self.actions.ndim != 3 \
+                or self.actions.shape[:2] != (n, t1 - 1):
+            raise ValueError(
+                "Trajectories needs states (N, T+1, ds), obs (N, T+1, ...) and actions (N, T, du); "
+                f"got states {self.states.shape}, obs {self.obs.shape}, actions {self.actions.shape}")
+
+    @property
+    def n_traj(self) -> int:
+        return self.states.shape[0]
+
+    @property
+    def horizon(self) -> int:
+        return self.actions.shape[1]
+
+    def __len__(self) -> int:
+        return self.n_traj
+
+    def __getitem__(self, index) -> "Trajectories":
+        """A subset of trajectories (index: slice, int array or bool mask)."""
+        index = np.arange(self.n_traj)[index]
+        index = np.atleast_1d(index)
+        return Trajectories(self.states[index], self.obs[index], self.actions[index])
+
+    def split(self, test_fraction: float = 0.2, seed: int = 0) -> tuple["Trajectories", "Trajectories"]:
+        """Shuffle trajectories with `seed` and return (train, test)."""
+        if not 0 < test_fraction < 1:
+            raise ValueError(f"test_fraction must be in (0, 1), got {test_fraction}")
+        order = np.random.default_rng(seed).permutation(self.n_traj)
+        n_test = max(1, int(round(test_fraction * self.n_traj)))
+        return self[order[n_test:]], self[order[:n_test]]
+
+    def save(self, path) -> None:
+        """Write an .npz file atomically (a temporary file renamed into place)."""
+        path = os.fspath(path)
+        folder = os.path.dirname(os.path.abspath(path))
+        with tempfile.NamedTemporaryFile(dir=folder, suffix=".npz", delete=False) as tmp:
+            np.savez_compressed(tmp, states=self.states, obs=self.obs, actions=self.actions)
+        os.replace(tmp.name, path)
+
+    @classmethod
+    def load(cls, path) -> "Trajectories":
+        """Read a file written by `save`; ValueError if it is not one."""
+        try:
+            with np.load(path, allow_pickle=False) as f:
+                arrays = {name: f[name] for name in f.files}
+        except (OSError, EOFError, ValueError, zipfile.BadZipFile) as err:
+            raise ValueError(f"{path} is not a readable Trajectories file: {err}") from err
+        missing = {"states", "obs", "actions"} - set(arrays)
+        if missing:
+            raise ValueError(f"{path} is not a Trajectories file: missing {sorted(missing)}")
+        return cls(arrays["states"], arrays["obs"], arrays["actions"])
+
+
+def collect(env: Env, n_traj: int, horizon: int, seed: int = 0) -> Trajectories:
+    """Roll out `n_traj` trajectories of `horizon` uniformly random actions from random states.
+
+    All trajectories advance together, one batched `env.step` per time step.
+    """
+    if int(n_traj) < 1 or int(horizon) < 1:
+        raise ValueError(f"n_traj and horizon must be >= 1, got {n_traj} and {horizon}")
+    rng = as_rng(seed)
+    states = [env.sample_states(n_traj, rng)]
+    actions = []
+    for _ in range(horizon):
+        actions.append(env.sample_actions(n_traj, rng))
+        states.append(env.step(states[-1], actions[-1]))
+    states = np.stack(states, axis=1)
+    obs = env.observe(states.reshape(-1, env.state_dim)).reshape(n_traj, horizon + 1, *env.obs_shape)
+    return Trajectories(states, obs, np.stack(actions, axis=1))

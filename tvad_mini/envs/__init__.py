@@ -1,0 +1,15 @@
+"""The worlds. `make_env(name)` builds one by name."""
+from .base import Env
+from .moving_block import MovingBlock
+
+WORLDS = {"moving_block": MovingBlock}
+
+
+def make_env(name: str, **options) -> Env:
+    """Build a world by name: one of WORLDS' keys."""
+    if name not in WORLDS:
+        raise ValueError(f"unknown world {name!r}; expected one of {sorted(WORLDS)}")
+    return WORLDS[name](**options)
+
+
+__all__ = ["Env", "MovingBlock", "WORLDS", "make_env"]

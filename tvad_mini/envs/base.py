@@ -1,0 +1,81 @@
+"""The interface every world shares, and the input checks they all use."""
+from __future__ import annotations
+
+import numpy as np
+
+
+def as_array(value, name: str, width: int, dtype=np.float64) -> np.ndarray:
+    """Convert a numpy array, torch tensor or nested list to a finite (n, width) array.
+
+    Raises ValueError naming `name` when the shape is not (n, width) or a value is NaN/inf.
+    """
+    if hasattr(value, "detach"):  # torch tensor
+        value = value.detach().cpu().numpy()
+    array = np.asarray(value)
+    if not (np.issubdtype(array.dtype, np.number) or array.dtype == bool):
+        raise ValueError(f"{name} must be numeric, got dtype {array.dtype}")
+    if array.ndim != 2 or array.shape[1] != width:
+        raise ValueError(f"{name} must have shape (n, {width}), got {array.shape}")
+    array = array.astype(dtype, copy=False)
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} must be finite, got NaN or inf")
+    return array
+
+
+def as_rng(rng) -> np.random.Generator:
+    """Accept a numpy Generator or an integer seed."""
+    if isinstance(rng, np.random.Generator):
+        return rng
+    if isinstance(rng, (int, np.integer)) and not isinstance(rng, bool):
+        return np.random.default_rng(int(rng))
+    raise ValueError(f"rng must be a numpy Generator or an int seed, got {type(rng).__name__}")
+
+
+class Env:
+    """A batched world: every method takes and returns arrays with a leading batch axis n.
+
+    Subclasses set `name`, `state_dim`, `action_dim`, `obs_shape`, `action_low`, `action_high`
+    and implement `sample_states`, `observe`, `step` and `pose_error`.
+    """
+
+    name: str
+    state_dim: int
+    action_dim: int
+    obs_shape: tuple[int, ...]
+    action_low: np.ndarray
+    action_high: np.ndarray
+    discrete: bool = False
+
+    def all_states(self) -> np.ndarray:
+        """Every state of a discrete world, (n_states, state_dim)."""
+        raise NotImplementedError(f"{self.name} is continuous: it has no finite list of states")
+
+    def sample_states(self, n: int, rng) -> np.ndarray:
+        """n states drawn uniformly, (n, state_dim)."""
+        raise NotImplementedError
+
+    def sample_actions(self, n: int, rng) -> np.ndarray:
+        """n actions drawn uniformly from the action box, (n, action_dim)."""
+        rng = as_rng(rng)
+        return rng.uniform(self.action_low, self.action_high, size=(n, self.action_dim))
+
+    def observe(self, states) -> np.ndarray:
+        """(n, state_dim) -> (n, *obs_shape) float32."""
+        raise NotImplementedError
+
+    def step(self, states, actions) -> np.ndarray:
+        """(n, state_dim), (n, action_dim) -> next states (n, state_dim)."""
+        raise NotImplementedError
+
+    def pose_error(self, states, goals) -> np.ndarray:
+        """(n, state_dim), (n, state_dim) -> (n,)."""
+        raise NotImplementedError
+
+    def check_actions(self, actions) -> np.ndarray:
+        """Validate actions and clip them to the action box, (n, action_dim)."""
+        actions = as_array(actions, "actions", self.action_dim)
+        return np.clip(actions, self.action_low, self.action_high)
+
+    def __repr__(self) -> str:
+        return (f"{type(self).__name__}(state_dim={self.state_dim}, action_dim={self.action_dim}, "
+                f"obs_shape={self.obs_shape})")

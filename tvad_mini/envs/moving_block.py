@@ -1,0 +1,87 @@
+"""The moving block (paper appendix B.2): a 3x12 block on a 20x20 grid seen through a 12x8 window.
+
+State (x, y) is the column and row of the block's top-left cell. The window covers columns
+4-15 and rows 6-13, so the observation is an (8, 12) binary mask. Many states share an
+observation: this is the geometric aliasing the course is about.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .base import Env, as_array, as_rng
+
+
+class MovingBlock(Env):
+    name = "moving_block"
+    discrete = True
+    grid = 20                      # cells per side
+    block_width, block_height = 3, 12
+    window_cols = (4, 16)          # [start, stop) columns of the sensed window
+    window_rows = (6, 14)          # [start, stop) rows of the sensed window
+    state_dim = 2
+    action_dim = 2
+    obs_shape = (8, 12)
+    action_low = np.array([-3.0, -3.0])
+    action_high = np.array([3.0, 3.0])
+
+    def __init__(self):
+        self.state_high = np.array([self.grid - self.block_width, self.grid - self.block_height])
+
+    def all_states(self) -> np.ndarray:
+        """The 18 x 9 = 162 states, (162, 2) int64, ordered by x then y."""
+        xs, ys = np.meshgrid(np.arange(self.state_high[0] + 1), np.arange(self.state_high[1] + 1),
+                             indexing="ij")
+        return np.stack([xs.ravel(), ys.ravel()], axis=1).astype(np.int64)
+
+    def sample_states(self, n: int, rng) -> np.ndarray:
+        """n states drawn uniformly with replacement, (n, 2) int64."""
+        rng = as_rng(rng)
+        return rng.integers(0, self.state_high + 1, size=(n, 2)).astype(np.int64)
+
+    def sample_actions(self, n: int, rng) -> np.ndarray:
+        """n integer actions uniform in [-3, 3]^2, (n, 2) float64."""
+        rng = as_rng(rng)
+        return rng.integers(-3, 4, size=(n, 2)).astype(np.float64)
+
+    def check_states(self, states, name: str = "states") -> np.ndarray:
+        """Validate grid states: integer (n, 2) with 0 <= x <= 17 and 0 <= y <= 8."""
+        states = as_array(states, name, 2)
+        if not np.all(states == np.round(states)):
+            raise ValueError(f"{name} must hold integer cells (x, y), got non-integer values")
+        states = states.astype(np.int64)
+        if np.any(states < 0) or np.any(states > self.state_high):
+            raise ValueError(f"{name} must lie in the grid: 0 <= x <= {self.state_high[0]}, "
+                             f"0 <= y <= {self.state_high[1]}")
+        return states
+
+    def render(self, states) -> np.ndarray:
+        """The full grid with the block drawn, (n, 20, 20) bool; rows are y, columns x."""
+        states = self.check_states(states)
+        cells = np.arange(self.grid)
+        x, y = states[:, :1], states[:, 1:]
+        in_cols = (cells >= x) & (cells < x + self.block_width)      # (n, 20) over columns
+        in_rows = (cells >= y) & (cells < y + self.block_height)     # (n, 20) over rows
+        return in_rows[:, :, None] & in_cols[:, None, :]
+
+    def observe(self, states) -> np.ndarray:
+        """The sensed window of each state, (n, 8, 12) float32 binary mask."""
+        (r0, r1), (c0, c1) = self.window_rows, self.window_cols
+        return self.render(states)[:, r0:r1, c0:c1].astype(np.float32)
+
+    def step(self, states, actions) -> np.ndarray:
+        """Move by the actions rounded to integers (half to even) and clipped to [-3, 3];
+        the block stops at the grid's edges. (n, 2), (n, 2) -> (n, 2) int64."""
+        states = self.check_states(states)
+        actions = np.rint(self.check_actions(actions)).astype(np.int64)
+        if len(actions) != len(states):
+            raise ValueError(f"actions must have one row per state: got {len(actions)} actions "
+                             f"for {len(states)} states")
+        return np.clip(states + actions, 0, self.state_high)
+
+    def pose_error(self, states, goals) -> np.ndarray:
+        """Manhattan distance in cells, (n,) float64."""
+        states = self.check_states(states)
+        goals = self.check_states(goals, "goals")
+        if len(goals) != len(states):
+            raise ValueError(f"goals must have one row per state: got {len(goals)} for {len(states)}")
+        return np.abs(states - goals).sum(axis=1).astype(np.float64)
