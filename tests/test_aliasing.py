@@ -1,0 +1,90 @@
+import numpy as np
+import pytest
+
+import tvad_mini as tv
+from tvad_mini import aliasing
+
+
+@pytest.fixture
+def env():
+    return tv.make_env("moving_block")
+
+
+def test_moving_block_counts(env):
+    obs = env.observe(env.all_states())
+    classes = aliasing.aliasing_classes(obs)
+    assert len(classes) == 71
+    assert aliasing.aliased_mask(obs).sum() == 106
+    assert aliasing.aliased_fraction(obs) == pytest.approx(106 / 162)
+    assert sorted(np.concatenate(classes).tolist()) == list(range(162))
+    for members in classes:                       # every class is one observation ...
+        assert (obs[members] == obs[members[0]]).all()
+    firsts = np.array([obs[c[0]] for c in classes])  # ... and classes are distinct
+    assert len(np.unique(firsts.reshape(71, -1), axis=0)) == 71
+
+
+def test_classes_by_first_appearance():
+    obs = np.array([[1.0], [0.0], [1.0], [2.0], [0.0]])
+    assert [c.tolist() for c in aliasing.aliasing_classes(obs)] == [[0, 2], [1, 4], [3]]
+    np.testing.assert_array_equal(aliasing.aliased_mask(obs), [True, True, True, False, True])
+
+
+def test_negative_zero_is_zero():
+    assert len(aliasing.aliasing_classes(np.array([[0.0], [-0.0]]))) == 1
+
+
+def test_tolerance_pairs():
+    states = np.array([[0.0, 0.0], [5.0, 0.0], [0.1, 0.0], [9.0, 9.0]])
+    obs = np.array([[0.0, 0.0], [0.01, 0.0], [0.0, 0.0], [1.0, 1.0]])
+    np.testing.assert_array_equal(aliasing.aliased_pairs(states, obs, eps=0.05, min_pose_distance=1.0),
+                                  [[0, 1], [1, 2]])
+    assert len(aliasing.aliased_pairs(states, obs, eps=0.0, min_pose_distance=1.0)) == 0
+    assert len(aliasing.aliased_pairs(states, obs, eps=0.05, min_pose_distance=10.0)) == 0
+
+
+def test_tolerance_agrees_with_exact_on_discrete_world(env):
+    states = env.all_states()
+    obs = env.observe(states)
+    pairs = aliasing.aliased_pairs(states, obs, eps=0.0, min_pose_distance=0.5, pose_error=env.pose_error)
+    expected = sum(len(c) * (len(c) - 1) // 2 for c in aliasing.aliasing_classes(obs))
+    assert len(pairs) == expected
+
+
+def brute_force_floor(data, history):
+    """Reference by dictionaries, one transition at a time."""
+    groups = {}
+    for n in range(data.n_traj):
+        for t in range(history - 1, data.horizon):
+            key = (data.obs[n, t - history + 1:t + 1].tobytes(), data.actions[n, t - history + 1:t + 1].tobytes())
+            groups.setdefault(key, []).append(data.obs[n, t + 1].ravel())
+    errors = [((np.array(g) - np.mean(g, axis=0)) ** 2).mean(axis=1) for g in groups.values()]
+    return np.concatenate(errors).mean()
+
+
+@pytest.mark.parametrize("history", [1, 2, 3])
+def test_encoder_floor_matches_brute_force(env, history):
+    data = tv.collect(env, 60, 8, seed=history)
+    assert aliasing.encoder_floor(data, history) == pytest.approx(brute_force_floor(data, history))
+
+
+def test_encoder_floor_falls_with_history(env):
+    floors = aliasing.encoder_floor_curve(tv.collect(env, 500, 20, seed=0), max_history=5)
+    assert floors.shape == (5,)
+    assert floors[0] > 0
+    assert np.all(np.diff(floors) <= 0) and floors[1] < floors[0]
+
+
+def test_encoder_floor_is_zero_without_aliasing(env):
+    """Starting and staying where every state is unaliased, the future is determined."""
+    data = tv.collect(env, 40, 5, seed=0)
+    still = tv.Trajectories(np.repeat(data.states[:, :1], 6, axis=1), np.repeat(data.obs[:, :1], 6, axis=1),
+                            np.zeros_like(data.actions))
+    assert aliasing.encoder_floor(still, 1) == 0.0
+
+
+def test_encoder_floor_arguments(env):
+    data = tv.collect(env, 5, 4, seed=0)
+    with pytest.raises(ValueError, match="history"):
+        aliasing.encoder_floor(data, 0)
+    with pytest.raises(ValueError, match="first_step"):
+        aliasing.encoder_floor(data, 2, first_step=0)

@@ -1,0 +1,111 @@
+"""Aliasing analysis: which states share an observation, and what that costs any encoder.
+
+An encoder phi(x) must give states with the same observation the same latent, so it cannot
+predict their (different) futures. The *encoder floor* measures that cost on a dataset: the
+smallest one-step prediction error any predictor of x_{t+1} from its inputs can reach.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .data import Trajectories
+
+
+def _rows(array) -> np.ndarray:
+    """(n, ...) -> (n, D) float64, one flattened row per item."""
+    array = np.asarray(array)
+    if array.ndim < 2:
+        raise ValueError(f"expected a batch of arrays (n, ...), got shape {array.shape}")
+    return array.reshape(len(array), -1).astype(np.float64)
+
+
+def group_ids(keys) -> np.ndarray:
+    """Label identical rows of `keys` (n, ...) with the same integer, (n,) int64.
+
+    Labels are numbered in order of first appearance.
+    """
+    rows = np.ascontiguousarray(_rows(keys) + 0.0)  # + 0.0 turns -0.0 into 0.0
+    as_bytes = rows.view(np.dtype((np.void, rows.dtype.itemsize * rows.shape[1]))).ravel()
+    _, first, inverse = np.unique(as_bytes, return_index=True, return_inverse=True)
+    rank = np.empty_like(first)
+    rank[np.argsort(first)] = np.arange(len(first))
+    return rank[inverse.ravel()]
+
+
+def aliasing_classes(obs) -> list[np.ndarray]:
+    """Group items by identical observation.
+
+    obs: (n, *obs_shape). Returns a list of index arrays, one per distinct observation,
+    ordered by first appearance; a class with more than one index is aliased.
+    """
+    ids = group_ids(obs)
+    order = np.argsort(ids, kind="stable")
+    return np.split(order, np.flatnonzero(np.diff(ids[order])) + 1)
+
+
+def aliased_mask(obs) -> np.ndarray:
+    """(n,) bool: True where another item has exactly the same observation."""
+    ids = group_ids(obs)
+    return np.bincount(ids)[ids] > 1
+
+
+def aliased_fraction(obs) -> float:
+    """Fraction of items whose observation is shared with another item."""
+    return float(aliased_mask(obs).mean())
+
+
+def aliased_pairs(states, obs, eps: float, min_pose_distance: float, pose_error=None) -> np.ndarray:
+    """Tolerance aliasing for continuous worlds.
+
+    Pairs (i, j), i < j, whose observations differ by at most `eps` in root-mean-square over
+    pixels while their poses differ by more than `min_pose_distance`.
+    states: (n, ds); obs: (n, *obs_shape); pose_error(a, b) -> (m,) defaults to the Euclidean
+    distance. Returns (m, 2) int64.
+    """
+    states, flat = np.asarray(states, dtype=np.float64), _rows(obs)
+    if len(states) != len(flat):
+        raise ValueError(f"states and obs must have the same length, got {len(states)} and {len(flat)}")
+    if eps < 0 or min_pose_distance < 0:
+        raise ValueError("eps and min_pose_distance must be >= 0")
+    pairs = cKDTree(flat).query_pairs(eps * np.sqrt(flat.shape[1]), output_type="ndarray")
+    pairs = pairs.reshape(-1, 2).astype(np.int64)
+    if pose_error is None:
+        dist = np.linalg.norm(states[pairs[:, 0]] - states[pairs[:, 1]], axis=1)
+    else:
+        dist = np.asarray(pose_error(states[pairs[:, 0]], states[pairs[:, 1]]))
+    pairs = pairs[dist > min_pose_distance]
+    return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+
+
+def encoder_floor(data: Trajectories, history: int = 1, first_step: int | None = None) -> float:
+    """The smallest per-pixel MSE of any predictor of x_{t+1} from the last `history`
+    observations and actions (x_{t-k+1..t}, u_{t-k+1..t}), on this dataset.
+
+    The best such predictor is the mean of x_{t+1} over all transitions with identical inputs,
+    so the floor is the mean squared distance of x_{t+1} to that group mean. Transitions are
+    those with t >= first_step (default history - 1, the first with a full history).
+    """
+    if history < 1:
+        raise ValueError(f"history must be >= 1, got {history}")
+    first_step = history - 1 if first_step is None else first_step
+    if first_step < history - 1 or first_step >= data.horizon:
+        raise ValueError(f"first_step must be in [{history - 1}, {data.horizon - 1}], got {first_step}")
+    n, steps = data.n_traj, data.horizon - first_step
+    t = np.arange(first_step, data.horizon)
+    obs = data.obs.reshape(n, data.horizon + 1, -1)
+    window = [obs[:, t - lag] for lag in range(history)] + [data.actions[:, t - lag] for lag in range(history)]
+    keys = np.concatenate(window, axis=-1).reshape(n * steps, -1)
+    targets = obs[:, t + 1].reshape(n * steps, -1).astype(np.float64)
+    ids = group_ids(keys)
+    counts = np.bincount(ids)
+    means = np.zeros((len(counts), targets.shape[1]))
+    np.add.at(means, ids, targets)
+    means /= counts[:, None]
+    return float(np.mean((targets - means[ids]) ** 2))
+
+
+def encoder_floor_curve(data: Trajectories, max_history: int = 5) -> np.ndarray:
+    """encoder_floor for history 1..max_history on the same transitions (t >= max_history-1),
+    so the values are comparable and can only fall. Returns (max_history,)."""
+    return np.array([encoder_floor(data, k, first_step=max_history - 1) for k in range(1, max_history + 1)])
