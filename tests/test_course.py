@@ -1,0 +1,141 @@
+"""The exercise machinery and the problem-set checks."""
+from pathlib import Path
+
+import nbformat
+import numpy as np
+import pytest
+from nbclient import NotebookClient
+
+import tvad_mini as tv
+from tvad_mini import aliasing, checks, course
+from tvad_mini.__main__ import main
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_exercises_are_up_to_date():
+    assert course.stale_exercises() == [], "run `python -m tvad_mini exercises` to regenerate exercises/"
+
+
+def test_cli_check_reports_stale_exercises(tmp_path, capsys):
+    assert main(["exercises", "--check"]) == 0
+    assert main(["exercises", "--check", "--exercises", str(tmp_path)]) == 1
+    assert "stale" in capsys.readouterr().out
+    assert main(["exercises", "--exercises", str(tmp_path)]) == 0
+    assert main(["exercises", "--check", "--exercises", str(tmp_path)]) == 0
+
+
+def notebook(*sources):
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [nbformat.v4.new_code_cell(s) for s in sources]
+    return nb
+
+
+def test_make_exercise_stubs_the_region_and_tags_stub_and_check():
+    solution = notebook("import x", "def f(a):\n    b = 1\n    ### BEGIN SOLUTION\n    return a + b\n    ### END SOLUTION\n\nf(2)",
+                        "check(f)", "later()")
+    exercise = make = course.make_exercise(solution, 4)
+    stub, check, later = make.cells[1], make.cells[2], make.cells[3]
+    assert stub.source == 'def f(a):\n    b = 1\n    raise NotImplementedError("Exercise 4.1: write your solution here")\n\nf(2)'
+    assert stub.metadata["tags"] == [course.RAISES] and check.metadata["tags"] == [course.RAISES]
+    assert "tags" not in later.metadata and "tags" not in exercise.cells[0].metadata
+    assert "BEGIN SOLUTION" in solution.cells[1].source          # the solution is untouched
+
+
+@pytest.mark.parametrize("source, match", [
+    ("### BEGIN SOLUTION\nx = 1", "without ### END"),
+    ("x = 1\n### END SOLUTION", "without ### BEGIN"),
+    ("### BEGIN SOLUTION\n### BEGIN SOLUTION\n### END SOLUTION", "inside another"),
+])
+def test_malformed_regions_are_refused(source, match):
+    with pytest.raises(ValueError, match=match):
+        course.make_exercise(notebook(source, "check()"), 1)
+
+
+def test_a_region_needs_a_check_cell_and_a_set_needs_a_region():
+    with pytest.raises(ValueError, match="no check cell"):
+        course.make_exercise(notebook("### BEGIN SOLUTION\nx = 1\n### END SOLUTION"), 2)
+    with pytest.raises(ValueError, match="no ### BEGIN SOLUTION"):
+        course.make_exercise(notebook("x = 1"), 2)
+    with pytest.raises(ValueError, match="start with a number"):
+        course.set_number("aliasing.ipynb")
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "exercises").glob("*.ipynb")), ids=lambda p: p.name)
+def test_every_stub_and_its_check_raise_and_nothing_else_does(path):
+    """nbval passes a `raises-exception` cell that does not raise, so prove it here."""
+    nb = nbformat.read(path, as_version=4)
+    NotebookClient(nb, timeout=600, allow_errors=True, resources={"metadata": {"path": str(ROOT)}}).execute()
+    for i, cell in enumerate(c for c in nb.cells if c.cell_type == "code"):
+        errors = [o for o in cell.outputs if o.output_type == "error"]
+        if course.RAISES in cell.metadata.get("tags", []):
+            assert errors and errors[0].ename == "NotImplementedError", f"code cell {i} should raise"
+        else:
+            assert not errors, f"code cell {i} raised {errors[0].ename if errors else ''}"
+
+
+def test_describe_difference_in_words():
+    assert course.describe_difference(np.ones(3), np.ones(3)) is None
+    assert "shape (2,)" in course.describe_difference(np.ones(2), np.ones(3))
+    assert "you gave 2, expected 1" in course.describe_difference(2.0, 1.0)
+    assert "1 of 3 entries differ; the first at index (1,)" in course.describe_difference([1, 5, 1], [1, 1, 1])
+    assert "NaN" in course.describe_difference([np.nan], [1.0])
+    assert "you returned a str" in course.describe_difference("a", 1.0)
+
+
+# ---------------------------------------------------------------- problem set 01 checks
+
+env = tv.make_env("moving_block")
+
+
+def observe_swapped(x, y):          # x taken as the row
+    return env.observe([[min(y, 17), min(x, 8)]])[0]
+
+
+def observe_off_by_one(x, y):       # window one column too far left
+    grid = np.zeros((20, 20), np.float32)
+    grid[y:y + 12, x:x + 3] = 1
+    return grid[6:14, 3:15]
+
+
+def test_observe_state_check():
+    assert checks.check_observe_state(lambda x, y: env.observe([[x, y]])[0]) > 0
+    with pytest.raises(checks.CheckFailed, match=r"observe_state\(0, 0\)|observe_state\(17, 8\)|entries differ"):
+        checks.check_observe_state(observe_swapped)
+    with pytest.raises(checks.CheckFailed, match="entries differ"):
+        checks.check_observe_state(observe_off_by_one)
+    with pytest.raises(checks.CheckFailed, match=r"shape \(12, 8\)"):
+        checks.check_observe_state(lambda x, y: env.observe([[x, y]])[0].T)
+
+
+def classes_by_pixel_count(obs):     # plausible but wrong: equal area is not equal imprint
+    counts = obs.reshape(len(obs), -1).sum(axis=1)
+    return [np.flatnonzero(counts == c) for c in np.unique(counts)]
+
+
+def test_aliasing_classes_check():
+    assert checks.check_aliasing_classes(aliasing.aliasing_classes) == 3
+    with pytest.raises(checks.CheckFailed, match="have different observations but you put them in one class"):
+        checks.check_aliasing_classes(classes_by_pixel_count)
+    with pytest.raises(checks.CheckFailed, match="same observation but you put them in different classes"):
+        checks.check_aliasing_classes(lambda obs: [np.array([i]) for i in range(len(obs))])
+    with pytest.raises(checks.CheckFailed, match="is in no class"):
+        checks.check_aliasing_classes(lambda obs: aliasing.aliasing_classes(obs)[1:])
+
+
+def floor_without_actions(data, history):     # forgets that the action is an input too
+    obs = data.obs.reshape(data.n_traj, data.horizon + 1, -1)
+    t = np.arange(history - 1, data.horizon)
+    keys = np.concatenate([obs[:, t - lag] for lag in range(history)], axis=-1).reshape(-1, obs.shape[-1] * history)
+    targets = obs[:, t + 1].reshape(len(keys), -1)
+    ids = aliasing.group_ids(keys)
+    means = np.array([targets[ids == g].mean(axis=0) for g in range(ids.max() + 1)])
+    return float(((targets - means[ids]) ** 2).mean())
+
+
+def test_encoder_floor_check():
+    assert checks.check_encoder_floor(aliasing.encoder_floor) == 9
+    with pytest.raises(checks.CheckFailed, match=r"encoder_floor\(<3 trajectories of 6 steps>, 1\) is not right"):
+        checks.check_encoder_floor(floor_without_actions)
+    with pytest.raises(checks.CheckFailed, match="Hint: group the transitions"):   # all transitions, ignoring history
+        checks.check_encoder_floor(lambda data, k: aliasing.encoder_floor(data, 1))

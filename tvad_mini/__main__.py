@@ -1,0 +1,39 @@
+"""Command line: `python -m tvad_mini --help` lists the commands."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from . import course
+
+
+def exercises(args) -> int:
+    """Generate exercises/ from solutions/, or with --check report stale ones."""
+    if args.check:
+        stale = course.stale_exercises(args.solutions, args.exercises)
+        for name in stale:
+            print(f"stale: exercises/{name} differs from what solutions/{name} generates")
+        return 1 if stale else 0
+    for path in course.generate_exercises(args.solutions, args.exercises):
+        print(f"wrote {path}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m tvad_mini", description=__doc__)
+    commands = parser.add_subparsers(dest="command", required=True, metavar="command")
+    ex = commands.add_parser("exercises", help="generate exercises/ from solutions/ (--check: only compare)")
+    ex.add_argument("--check", action="store_true", help="exit 1 if exercises/ is out of date")
+    ex.add_argument("--solutions", default=course.ROOT / "solutions", help="folder of solution notebooks")
+    ex.add_argument("--exercises", default=course.ROOT / "exercises", help="folder to write exercises to")
+    ex.set_defaults(run=exercises)
+    return parser
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    return args.run(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
