@@ -88,3 +88,13 @@ def test_encoder_floor_arguments(env):
         aliasing.encoder_floor(data, 0)
     with pytest.raises(ValueError, match="first_step"):
         aliasing.encoder_floor(data, 2, first_step=0)
+
+
+def test_diverging_pair(env):
+    pair, u = aliasing.diverging_pair(env)
+    assert not np.array_equal(pair[0], pair[1])
+    assert np.array_equal(env.observe(pair[:1]), env.observe(pair[1:]))
+    after = env.observe(env.step(pair, np.stack([u, u])))
+    assert not np.array_equal(after[0], after[1])
+    with pytest.raises(ValueError, match="no aliased pair"):
+        aliasing.diverging_pair(env, actions=np.zeros((1, 2)))

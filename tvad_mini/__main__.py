@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from . import course
 
@@ -19,6 +20,22 @@ def exercises(args) -> int:
     return 0
 
 
+def figures(args) -> int:
+    """Write the README's figures, computed from the library, to --out."""
+    import matplotlib
+    matplotlib.use("Agg")
+    from . import aliasing, viz
+    from .envs import make_env
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    env = make_env("moving_block")
+    fig = viz.plot_diverging_pair(env, *aliasing.diverging_pair(env))
+    fig.savefig(out / "aliased_pair.png", dpi=80)
+    print(f"wrote {out / 'aliased_pair.png'}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m tvad_mini", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True, metavar="command")
@@ -27,6 +44,9 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--solutions", default=course.ROOT / "solutions", help="folder of solution notebooks")
     ex.add_argument("--exercises", default=course.ROOT / "exercises", help="folder to write exercises to")
     ex.set_defaults(run=exercises)
+    fig = commands.add_parser("figures", help="write the README's figures (computed, not drawn by hand)")
+    fig.add_argument("--out", default=course.ROOT / "docs", help="folder for the PNG files")
+    fig.set_defaults(run=figures)
     return parser
 
 

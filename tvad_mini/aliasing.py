@@ -109,3 +109,28 @@ def encoder_floor_curve(data: Trajectories, max_history: int = 5) -> np.ndarray:
     """encoder_floor for history 1..max_history on the same transitions (t >= max_history-1),
     so the values are comparable and can only fall. Returns (max_history,)."""
     return np.array([encoder_floor(data, k, first_step=max_history - 1) for k in range(1, max_history + 1)])
+
+
+def diverging_pair(env, actions=None) -> tuple[np.ndarray, np.ndarray]:
+    """The first aliased pair of states s1 != s2 (obs(s1) == obs(s2)) and an action u after
+    which their observations differ, in a discrete world (the paper's Fig. 4).
+
+    actions: candidate actions (m, action_dim), default every integer action of the box.
+    Returns (pair (2, state_dim), u (action_dim,)); ValueError if there is none.
+    """
+    if actions is None:
+        grid = [np.arange(lo, hi + 1) for lo, hi in zip(env.action_low.astype(int), env.action_high.astype(int))]
+        actions = np.stack(np.meshgrid(*grid, indexing="ij"), axis=-1).reshape(-1, env.action_dim)
+    actions = np.asarray(actions, dtype=np.float64)
+    states = env.all_states()
+    obs = env.observe(states)
+    for members in aliasing_classes(obs):
+        for a, i in enumerate(members):
+            for j in members[a + 1:]:
+                pairs = np.repeat(states[[i, j]][None], len(actions), axis=0)       # (m, 2, ds)
+                after = env.observe(env.step(pairs.reshape(-1, env.state_dim), np.repeat(actions, 2, axis=0)))
+                after = after.reshape(len(actions), 2, -1)
+                differs = np.any(after[:, 0] != after[:, 1], axis=1)
+                if differs.any():
+                    return states[[i, j]], actions[np.argmax(differs)]
+    raise ValueError("no aliased pair of states has diverging futures under these actions")

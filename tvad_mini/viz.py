@@ -44,3 +44,18 @@ def plot_encoder_floor(floors, ax=None):
     ax.set(xlabel="history length k (observations and actions seen)",
            ylabel="smallest possible 1-step MSE", title="encoder floor", xticks=range(1, len(floors) + 1))
     return ax
+
+
+def plot_diverging_pair(env: MovingBlock, pair, action):
+    """Two aliased states, their identical observation and their different observations after
+    the same action (the paper's Fig. 4). Returns the figure."""
+    pair, action = np.asarray(pair), np.asarray(action, dtype=float)
+    after = env.step(pair, np.stack([action, action]))
+    fig, axes = plt.subplots(2, 3, figsize=(9, 6))
+    for row, (s, s_next) in enumerate(zip(pair, after)):
+        draw_block_world(env, s, ax=axes[row, 0], title=f"s{row + 1} = {tuple(int(v) for v in s)}")
+        draw_observation(env.observe(s[None])[0], ax=axes[row, 1], title=f"x{row + 1}: the same imprint")
+        draw_observation(env.observe(s_next[None])[0], ax=axes[row, 2],
+                         title=f"after u = {tuple(int(v) for v in action)}: different")
+    fig.tight_layout()
+    return fig
