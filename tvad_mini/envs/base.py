@@ -71,8 +71,8 @@ class Env:
         """(n, state_dim), (n, state_dim) -> (n,)."""
         raise NotImplementedError
 
-    def check_actions(self, actions) -> np.ndarray:
-        """Validate actions and clip them to the action box, (n, action_dim)."""
+    def applied_actions(self, actions) -> np.ndarray:
+        """The actions `step` carries out: validated and clipped to the action box, (n, action_dim)."""
         actions = as_array(actions, "actions", self.action_dim)
         return np.clip(actions, self.action_low, self.action_high)
 

@@ -68,11 +68,15 @@ class MovingBlock(Env):
         (r0, r1), (c0, c1) = self.window_rows, self.window_cols
         return self.render(states)[:, r0:r1, c0:c1].astype(np.float32)
 
+    def applied_actions(self, actions) -> np.ndarray:
+        """Actions clipped to [-3, 3] and rounded to whole cells (half to even), (n, 2) float64."""
+        return np.rint(super().applied_actions(actions))
+
     def step(self, states, actions) -> np.ndarray:
-        """Move by the actions rounded to integers (half to even) and clipped to [-3, 3];
-        the block stops at the grid's edges. (n, 2), (n, 2) -> (n, 2) int64."""
+        """Move by the applied actions; the block stops at the grid's edges.
+        (n, 2), (n, 2) -> (n, 2) int64."""
         states = self.check_states(states)
-        actions = np.rint(self.check_actions(actions)).astype(np.int64)
+        actions = self.applied_actions(actions).astype(np.int64)
         if len(actions) != len(states):
             raise ValueError(f"actions must have one row per state: got {len(actions)} actions "
                              f"for {len(states)} states")

@@ -1,0 +1,51 @@
+"""Benchmark: training time of each reference recipe, and embedding latency.
+
+Run `python benchmarks/bench_models.py`. Targets on 2 CPU cores: each model trains in
+< 30 s; embedding one observation with 64 candidates takes <= 40 ms. The ratio to one
+encoder forward pass (AE) is measured in the same run.
+"""
+import time
+
+import torch
+
+import tvad_mini as tv
+from tvad_mini.inference import embed_search
+from tvad_mini.models import make_model
+from tvad_mini.pretrained import recipe, recipe_data
+from tvad_mini.threads import use_fastest_threads
+from tvad_mini.train import train
+
+
+def best_time(fn, repeats: int = 20) -> float:
+    """Median seconds of fn() over `repeats` calls, after one warm-up call."""
+    fn()
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return sorted(times)[repeats // 2]
+
+
+def main() -> None:
+    print(f"torch threads: {use_fastest_threads()}")
+    env = tv.make_env("moving_block")
+    train_data, _ = recipe_data("moving_block")
+    models = {}
+    for kind in ["ae", "e2c", "ad", "vad"]:
+        spec = recipe("moving_block", kind)
+        models[kind] = make_model(kind, env, **spec["config"])
+        start = time.perf_counter()
+        train(models[kind], train_data, seed=spec["seed"], progress=False, **spec["train"])
+        print(f"train {kind:>3}: {time.perf_counter() - start:6.1f} s (target < 30 s)")
+    obs = torch.as_tensor(train_data.obs[:1, 0])
+    with torch.no_grad():
+        encoder = best_time(lambda: models["ae"].embed(obs), repeats=200)
+    for kind in ["ad", "vad"]:
+        search = best_time(lambda: embed_search(models[kind], obs, n_candidates=64))
+        print(f"embed {kind:>3} batch 1, 64 candidates: {1e3 * search:6.1f} ms (target <= 40 ms), "
+              f"{search / encoder:,.0f} x the AE encoder's {1e6 * encoder:.0f} us")
+
+
+if __name__ == "__main__":
+    main()

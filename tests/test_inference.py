@@ -1,0 +1,95 @@
+"""Inference search, the latent tracker, and the evaluation helpers."""
+import numpy as np
+import pytest
+import torch
+
+import tvad_mini as tv
+from tvad_mini.evaluate import error_table, prediction_errors
+from tvad_mini.inference import LatentTracker, embed_search
+from tvad_mini.models import make_model
+from tvad_mini.train import train
+
+
+@pytest.fixture(scope="module")
+def env():
+    return tv.make_env("moving_block")
+
+
+@pytest.fixture(scope="module")
+def data(env):
+    return tv.collect(env, 40, 10, seed=3)
+
+
+@pytest.fixture(scope="module")
+def ad(env, data):
+    model = make_model("ad", env, hidden=64)
+    train(model, data, progress=False, steps=600, lr=1e-2, codebook_lr=0.1, w_cons=10.0, batch_size=None)
+    return model
+
+
+def test_search_recovers_codebook_latent(ad):
+    obs, codebook = ad.train_obs, ad.codebook.mean.detach()
+    ids = tv.aliasing.group_ids(obs.numpy())
+    with torch.no_grad():
+        fitted = ((ad.decode(codebook) > 0.5) == (obs > 0.5)).flatten(1).all(1).numpy()
+    # entries whose observation no other entry shares, shows the block, and is fitted
+    usable = np.flatnonzero((np.bincount(ids)[ids] == 1) & (obs.sum(dim=(1, 2)).numpy() > 0) & fitted)
+    assert len(usable) > 0, "training fitted no unaliased entry"
+    i = usable[0]
+    z_true = codebook[i]
+    z = ad.embed(obs[i:i + 1], seed=1)[0]
+    spread = ad.codebook.mean.detach().std(0).norm()
+    assert torch.norm(z - z_true) < 0.1 * spread
+    assert torch.equal(ad.decode(z[None])[0] > 0.5, obs[i] > 0.5)
+
+
+def test_search_shapes_and_determinism(ad, env):
+    obs = env.observe(env.all_states()[:5])
+    best, candidates, losses = embed_search(ad, obs, n_candidates=12, n_top=4, steps=5, seed=7)
+    assert best.shape == (5, 2) and candidates.shape == (5, 12, 2) and losses.shape == (5, 12)
+    again = embed_search(ad, obs, n_candidates=12, n_top=4, steps=5, seed=7)
+    assert torch.equal(candidates, again[1])
+    assert torch.equal(best, candidates[torch.arange(5), losses.argmin(1)])
+    with pytest.raises(ValueError, match="n_candidate"):
+        embed_search(ad, obs, n_candidate=3)
+
+
+def test_tracker_shapes_batching_and_seed(ad, data):
+    obs, actions = data.obs[:3], data.actions[:3]
+    runs = []
+    for _ in range(2):
+        tracker = LatentTracker(ad, n_candidates=16, seed=4, steps=5)
+        zs = [tracker.reset(obs[:, 0])]
+        assert tracker.candidates.shape == (3, 16, 2)
+        for t in range(3):
+            zs.append(tracker.update(actions[:, t], obs[:, t + 1]))
+        assert zs[-1].shape == (3, 2) and tracker.losses.shape == (3, 16)
+        runs.append(torch.stack(zs))
+    assert torch.equal(runs[0], runs[1])
+    with pytest.raises(ValueError, match="action must have shape"):
+        tracker.update(np.zeros((3, 3)), obs[:, 1])
+    with pytest.raises(ValueError, match="B = 3"):
+        tracker.update(np.zeros((2, 2)), obs[:2, 1])
+
+
+def test_tracker_for_encoder_models_encodes(env, data):
+    model = make_model("e2c", env, hidden=16)
+    train(model, data, progress=False, steps=2)
+    tracker = LatentTracker(model, seed=0)
+    z = tracker.reset(data.obs[:4, 0])
+    assert torch.equal(z, model.embed(data.obs[:4, 0])) and tracker.candidates.shape == (4, 1, 2)
+    z = tracker.update(data.actions[:4, 0], data.obs[:4, 1])
+    assert torch.equal(z, model.embed(data.obs[:4, 1]))
+
+
+def test_prediction_errors_and_table(ad, env, data):
+    ae = make_model("ae", env, hidden=16)
+    train(ae, data, progress=False, steps=2)
+    results = {"ae": prediction_errors(ae, data[:5], horizons=(1, 5)),
+               "ad": prediction_errors(ad, data[:5], horizons=(1, 5))}
+    assert set(results["ad"]) == {"reconstruction", 1, 5}
+    assert all(0 <= v <= 1 for r in results.values() for v in r.values())
+    assert results["ad"]["reconstruction"] < results["ae"]["reconstruction"]
+    table = error_table(results).splitlines()
+    assert table[0].startswith("| Method | Reconstruction Error | Prediction Error 1 step")
+    assert table[2].startswith("| AE |") and table[3].startswith("| AD |") and len(table) == 4

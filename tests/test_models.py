@@ -1,0 +1,121 @@
+"""Models: shapes, make_model errors, input checks, the loss's KL terms, save/load."""
+import numpy as np
+import pytest
+import torch
+from torch.distributions import MultivariateNormal, kl_divergence
+
+import tvad_mini as tv
+from tvad_mini.models import load_model, make_model
+from tvad_mini.models.decoder import Decoder
+from tvad_mini.models.loss import diag_gaussian, standard_normal_kl
+from tvad_mini.train import train
+
+KINDS = ["ae", "e2c", "ad", "vad"]
+
+
+@pytest.fixture(scope="module")
+def env():
+    return tv.make_env("moving_block")
+
+
+@pytest.fixture(scope="module")
+def data(env):
+    return tv.collect(env, 6, 5, seed=1)
+
+
+@pytest.fixture(scope="module")
+def trained(env, data):
+    models = {}
+    for kind in KINDS:
+        models[kind] = make_model(kind, env, hidden=16)
+        train(models[kind], data, progress=False, steps=3, batch_size=8)
+    return models
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_shapes(kind, env, trained):
+    model = trained[kind]
+    assert model.kind == kind and model.config["latent_dim"] == env.action_dim == 2
+    assert model.A.shape == (2, 2) and model.B.shape == (2, 2)
+    probs = model.decode(np.zeros((3, 2)))
+    assert probs.shape == (3, 8, 12) and torch.all((probs >= 0) & (probs <= 1))
+    assert model.embed(env.observe(env.all_states()[:4])).shape == (4, 2)
+    assert model.embed(torch.zeros(1, 8, 12)).shape == (1, 2)
+
+
+def test_conv_decoder_for_images():
+    decoder = Decoder(2, (2, 25, 20), hidden=16)
+    assert decoder(torch.zeros(3, 2)).shape == (3, 2, 25, 20)
+    assert isinstance(Decoder(2, (8, 12)).net, torch.nn.Sequential)
+
+
+def test_make_model_errors(env):
+    with pytest.raises(ValueError, match="kind.*'ae', 'e2c', 'ad', 'vad'"):
+        make_model("vae", env)
+    with pytest.raises(ValueError, match="widht"):
+        make_model("ae", env, widht=3)
+    with pytest.raises(ValueError, match="init_log_var"):
+        make_model("ad", env, init_log_var=-3.0)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_input_errors_name_argument_and_shape(kind, trained):
+    model = trained[kind]
+    with pytest.raises(ValueError, match=r"z must have shape \(B, 2\)"):
+        model.decode(np.zeros((3, 3)))
+    with pytest.raises(ValueError, match=r"obs must have shape \(B, 8, 12\)"):
+        model.embed(np.zeros((8, 12)))
+    with pytest.raises(ValueError, match="z must be finite"):
+        model.decode(np.full((1, 2), np.nan))
+
+
+def test_make_model_is_deterministic(env):
+    a, b = make_model("ae", env, init_seed=3), make_model("ae", env, init_seed=3)
+    for (name, p), q in zip(a.state_dict().items(), b.state_dict().values()):
+        assert torch.equal(p, q), name
+
+
+def test_gaussian_propagation(env):
+    model = make_model("vad", env)
+    with torch.no_grad():
+        model.dynamics.A.copy_(torch.tensor([[1.0, 0.5], [0.0, 2.0]]))
+        model.dynamics.B.copy_(torch.eye(2))
+    mean, cov, u = torch.tensor([[1.0, -1.0]]), torch.diag(torch.tensor([0.5, 2.0]))[None], torch.tensor([[0.5, 0.0]])
+    q_hat = model.dynamics.gaussian(mean, cov, u)
+    assert torch.allclose(q_hat.mean, torch.tensor([[1.0, -2.0]]))
+    assert torch.allclose(q_hat.covariance_matrix, torch.tensor([[[1.0, 2.0], [2.0, 8.0]]]), atol=1e-5)
+
+
+def test_kl_terms_match_hand_example():
+    mean, log_var = torch.tensor([[1.0, -2.0]]), torch.log(torch.tensor([[0.5, 2.0]]))
+    # KL(N(m, diag v) || N(0, I)) = 0.5 * sum(v + m^2 - 1 - log v)
+    by_hand = 0.5 * ((0.5 + 1 - 1 - np.log(0.5)) + (2 + 4 - 1 - np.log(2.0)))
+    assert standard_normal_kl(mean, log_var).item() == pytest.approx(by_hand, rel=1e-5)
+    q = diag_gaussian(mean, log_var)
+    p = MultivariateNormal(torch.zeros(1, 2), torch.eye(2)[None])
+    assert kl_divergence(q, p).item() == pytest.approx(by_hand, rel=1e-5)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_save_load_round_trip(kind, trained, tmp_path, env):
+    model = trained[kind]
+    model.save(tmp_path / "m.pt")
+    loaded = load_model(tmp_path / "m.pt")
+    assert loaded.kind == kind and loaded.config == model.config and loaded.env_name == "moving_block"
+    for (name, p), q in zip(model.state_dict().items(), loaded.state_dict().values()):
+        assert torch.equal(p, q), name
+    z = torch.tensor([[0.1, -0.2]])
+    assert torch.equal(model.decode(z), loaded.decode(z))
+    if model.decoder_only:
+        assert torch.equal(loaded.train_obs, model.train_obs)
+        assert len(loaded.codebook) == 6 * 6
+
+
+def test_load_rejects_corrupt_and_foreign_files(tmp_path, trained):
+    (tmp_path / "random.pt").write_bytes(np.random.default_rng(0).bytes(300))
+    torch.save({"weights": torch.zeros(3)}, tmp_path / "foreign.pt")
+    trained["ae"].save(tmp_path / "good.pt")
+    (tmp_path / "cut.pt").write_bytes((tmp_path / "good.pt").read_bytes()[:500])
+    for name in ["random.pt", "foreign.pt", "cut.pt"]:
+        with pytest.raises(ValueError, match="model file"):
+            load_model(tmp_path / name)

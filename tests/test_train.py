@@ -1,0 +1,80 @@
+"""Training: history, determinism, option errors, NaN detection, rollouts, recipes."""
+import numpy as np
+import pytest
+import torch
+
+import tvad_mini as tv
+from tvad_mini.models import make_model
+from tvad_mini.pretrained import cache_path, recipe, recipe_data
+from tvad_mini.train import train
+
+
+@pytest.fixture(scope="module")
+def env():
+    return tv.make_env("moving_block")
+
+
+@pytest.fixture(scope="module")
+def data(env):
+    return tv.collect(env, 8, 6, seed=2)
+
+
+@pytest.mark.parametrize("kind", ["ae", "e2c", "ad", "vad"])
+def test_same_seed_same_weights(kind, env, data):
+    weights = []
+    for _ in range(2):
+        model = make_model(kind, env, hidden=16)
+        history = train(model, data, seed=5, progress=False, steps=4, batch_size=16, rollout_steps=2)
+        weights.append(model.state_dict())
+    assert set(history) == {"loss", "rec", "pred", "cons", "reg"} and all(len(v) == 4 for v in history.values())
+    for name in weights[0]:
+        assert torch.equal(weights[0][name], weights[1][name]), name
+
+
+def test_different_seed_different_codebook(env, data):
+    a, b = make_model("ad", env, hidden=16), make_model("ad", env, hidden=16)
+    train(a, data, seed=0, progress=False, steps=2)
+    train(b, data, seed=1, progress=False, steps=2)
+    assert not torch.equal(a.codebook.mean, b.codebook.mean)
+
+
+def test_codebook_indexes_every_training_state(env, data):
+    model = make_model("vad", env, hidden=16)
+    train(model, data, progress=False, steps=1)
+    assert len(model.codebook) == data.n_traj * (data.horizon + 1)
+    assert np.array_equal(model.train_obs.numpy(), data.obs.reshape(-1, 8, 12))
+    assert model.codebook.log_var.shape == (len(model.codebook), 2)
+
+
+def test_loss_decreases(env, data):
+    model = make_model("ae", env, hidden=32)
+    history = train(model, data, progress=False, steps=60, lr=3e-3, batch_size=None)
+    assert np.mean(history["loss"][-5:]) < 0.5 * np.mean(history["loss"][:5])
+
+
+def test_bad_options(env, data):
+    model = make_model("ae", env, hidden=16)
+    with pytest.raises(ValueError, match="learning_rate"):
+        train(model, data, progress=False, learning_rate=1.0)
+    with pytest.raises(ValueError, match="rollout_steps"):
+        train(model, data, progress=False, rollout_steps=7)
+
+
+def test_nan_loss_names_term_and_step(env, data):
+    model = make_model("ae", env, hidden=16)
+    with torch.no_grad():
+        model.dynamics.A.fill_(float("nan"))
+    with pytest.raises(FloatingPointError, match="'pred'.*step 0"):
+        train(model, data, progress=False, steps=3)
+
+
+def test_recipe_data_and_cache_key(monkeypatch, tmp_path):
+    monkeypatch.setenv("TVAD_CACHE", str(tmp_path))
+    train_data, test_data = recipe_data("moving_block")
+    assert (train_data.n_traj, test_data.n_traj, train_data.horizon) == (500, 500, 20)
+    assert not np.array_equal(train_data.states, test_data.states)
+    path = cache_path("moving_block", "vad")
+    assert path.parent == tmp_path and path != cache_path("moving_block", "ad")
+    assert recipe("moving_block", "vad")["data"]["train"]["n_traj"] == 500
+    with pytest.raises(ValueError, match="kind"):
+        recipe("moving_block", "gan")

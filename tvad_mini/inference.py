@@ -1,0 +1,156 @@
+"""Embedding by inference search (paper section 4.3) and multi-candidate latent tracking.
+
+Decoder-only models (AD, VAD) have no encoder: the latent of an observation x is found by
+gradient descent on L_state(psi(z), x) (BCE, decoder frozen) from K candidates per
+observation at once, a (B, K, n_z) tensor, started from uniform samples over the
+codebook's range and from the top-n codebook entries whose training observations are
+closest to x, plus Gaussian noise. `LatentTracker` keeps the K candidates over a
+trajectory and picks the one whose rolled-back trajectory explains every observation seen.
+"""
+from __future__ import annotations
+
+import torch
+
+from .models.latent_models import LatentModel
+from .models.loss import bce
+from .threads import use_fastest_threads
+
+SEARCH_DEFAULTS = {"n_candidates": 64, "n_top": 16, "steps": 40, "lr": 0.1, "noise": 0.05, "seed": 0}
+
+
+def search_config(options: dict) -> dict:
+    """SEARCH_DEFAULTS updated with `options`; ValueError on an unknown key."""
+    unknown = sorted(set(options) - set(SEARCH_DEFAULTS))
+    if unknown:
+        raise ValueError(f"unknown search option(s) {unknown}; allowed: {sorted(SEARCH_DEFAULTS)}")
+    return {**SEARCH_DEFAULTS, **options}
+
+
+def codebook_stats(model: LatentModel) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Per-dimension (min, max, std) of the codebook latents (means for VAD), each (n_z,)."""
+    if model.codebook is None:
+        raise RuntimeError(f"{model.kind} model has no codebook yet: train it first")
+    z = model.codebook.mean.detach()
+    return z.min(0).values, z.max(0).values, z.std(0)
+
+
+def initial_candidates(model: LatentModel, obs: torch.Tensor, n_candidates: int, n_top: int,
+                       noise: float, gen: torch.Generator) -> torch.Tensor:
+    """obs (B, *obs_shape) -> starting candidates (B, K, n_z): the n_top codebook entries
+    with the closest training observations (ties broken at random) plus noise * std
+    Gaussian noise, then K - n_top uniform samples over the codebook's bounding box."""
+    low, high, std = codebook_stats(model)
+    n_top = min(n_top, n_candidates, len(model.codebook))
+    flat_obs, flat_train = obs.flatten(1), model.train_obs.flatten(1)
+    dist = torch.cdist(flat_obs, flat_train) + 1e-6 * torch.rand(len(obs), len(flat_train), generator=gen)
+    nearest = dist.topk(n_top, dim=1, largest=False).indices                            # (B, n_top)
+    top = model.codebook.mean.detach()[nearest]
+    top = top + noise * std * torch.randn(top.shape, generator=gen)
+    uniform = low + (high - low) * torch.rand(len(obs), n_candidates - n_top, model.latent_dim, generator=gen)
+    return torch.cat([top, uniform], dim=1)
+
+
+def candidate_losses(model: LatentModel, z: torch.Tensor, obs: torch.Tensor) -> torch.Tensor:
+    """L_state of each candidate: z (B, K, n_z), obs (B, *obs_shape) -> BCE (B, K)."""
+    return bce(model.decoder(z), obs[:, None], len(model.obs_shape))
+
+
+@torch.enable_grad()
+def refine(model: LatentModel, z: torch.Tensor, obs: torch.Tensor, steps: int, lr: float) -> torch.Tensor:
+    """`steps` Adam steps on every candidate at once, decoder frozen: (B, K, n_z) -> (B, K, n_z).
+    Adam acts elementwise and each candidate's loss depends on it alone, so this equals
+    optimising each candidate separately."""
+    z = z.detach().clone().requires_grad_(True)
+    optimizer = torch.optim.Adam([z], lr=lr)
+    for _ in range(steps):
+        (z.grad,) = torch.autograd.grad(candidate_losses(model, z, obs).sum(), z)
+        optimizer.step()
+    return z.detach()
+
+
+def embed_search(model: LatentModel, obs, **options) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Inference search for each observation (B, *obs_shape).
+
+    options: SEARCH_DEFAULTS keys. Returns the best latent (B, n_z), all refined candidates
+    (B, K, n_z) and their losses (B, K). Deterministic given `seed`.
+    """
+    cfg = search_config(options)
+    use_fastest_threads()
+    obs = model.check_obs(obs)
+    gen = torch.Generator().manual_seed(int(cfg["seed"]))
+    z0 = initial_candidates(model, obs, int(cfg["n_candidates"]), int(cfg["n_top"]), cfg["noise"], gen)
+    z = refine(model, z0, obs, int(cfg["steps"]), cfg["lr"])
+    with torch.no_grad():
+        losses = candidate_losses(model, z, obs)
+    return pick(z, losses), z, losses
+
+
+def pick(z: torch.Tensor, losses: torch.Tensor) -> torch.Tensor:
+    """The lowest-loss candidate of each row: z (B, K, n_z), losses (B, K) -> (B, n_z)."""
+    return z[torch.arange(len(z)), losses.argmin(dim=1)]
+
+
+class LatentTracker:
+    """Track B trajectories at once with K latent candidates each.
+
+    reset(obs) starts the candidates; update(action, obs) propagates them with (A, B) plus
+    Gaussian noise (process_noise * codebook std), refines them against the new observation
+    and returns, per trajectory, the candidate whose trajectory rolled back through the
+    actions best explains all observations seen so far (summed BCE). For AE/E2C the latent
+    is simply the encoder's (K = 1). `candidates` (B, K, n_z) is the current set.
+    """
+
+    def __init__(self, model: LatentModel, n_candidates: int = 64, seed: int = 0, process_noise: float = 0.05,
+                 **search):
+        self.model, self.process_noise = model, float(process_noise)
+        self.search = search_config({**search, "n_candidates": int(n_candidates), "seed": int(seed)})
+        self.gen = torch.Generator().manual_seed(int(seed) + 1)
+        self.candidates: torch.Tensor | None = None
+        self.losses: torch.Tensor | None = None
+        self.observations: list[torch.Tensor] = []
+        self.actions: list[torch.Tensor] = []
+
+    def reset(self, obs) -> torch.Tensor:
+        """obs (B, *obs_shape) -> z (B, n_z); forgets earlier observations."""
+        obs = self.model.check_obs(obs)
+        self.observations, self.actions = [obs], []
+        if not self.model.decoder_only:
+            return self.encode(obs)
+        z, self.candidates, self.losses = embed_search(self.model, obs, **self.search)
+        return z
+
+    def update(self, action, obs) -> torch.Tensor:
+        """action (B, n_u) taken after the last observation, the new obs (B, *obs_shape) -> z (B, n_z)."""
+        if not self.observations:
+            raise RuntimeError("call reset(obs) before update(action, obs)")
+        action, obs = self.model.check_action(action), self.model.check_obs(obs)
+        if len(action) != len(self.observations[0]) or len(obs) != len(action):
+            raise ValueError(f"action and obs must have B = {len(self.observations[0])} rows, "
+                             f"got {len(action)} and {len(obs)}")
+        self.observations.append(obs)
+        self.actions.append(action)
+        if not self.model.decoder_only:
+            return self.encode(obs)
+        use_fastest_threads()
+        with torch.no_grad():
+            _, _, std = codebook_stats(self.model)
+            z = self.model.dynamics(self.candidates, action[:, None])
+            z = z + self.process_noise * std * torch.randn(z.shape, generator=self.gen)
+        self.candidates = refine(self.model, z, obs, int(self.search["steps"]), self.search["lr"])
+        with torch.no_grad():
+            self.losses = self.window_losses(self.candidates)
+        return pick(self.candidates, self.losses)
+
+    def window_losses(self, z: torch.Tensor) -> torch.Tensor:
+        """Summed BCE of each candidate's rolled-back trajectory against every observation
+        seen: z (B, K, n_z) at the latest time -> (B, K)."""
+        total = candidate_losses(self.model, z, self.observations[-1])
+        for obs, action in zip(reversed(self.observations[:-1]), reversed(self.actions)):
+            z = self.model.dynamics.rollback(z, action[:, None])
+            total = total + candidate_losses(self.model, z, obs)
+        return total
+
+    def encode(self, obs: torch.Tensor) -> torch.Tensor:
+        z = self.model.embed(obs)
+        self.candidates, self.losses = z[:, None], torch.zeros(len(z), 1)
+        return z

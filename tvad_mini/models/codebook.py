@@ -1,0 +1,26 @@
+"""The codebook of the decoder-only models: one latent per training (trajectory, time) state.
+
+AD keeps a vector z_i per entry; VAD keeps a Gaussian N(mu_i, diag(exp(log_var_i))).
+Entry i = n * (T + 1) + t holds the state of trajectory n at time t.
+"""
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+
+class Codebook(nn.Module):
+    """C entries of dimension n_z, starting at `mean` (C, n_z); a log-variance per entry,
+    starting at `init_log_var`, only when that is given (variational)."""
+
+    def __init__(self, mean: torch.Tensor, init_log_var: float | None = None):
+        super().__init__()
+        self.mean = nn.Parameter(mean.detach().clone())
+        self.log_var = None if init_log_var is None else nn.Parameter(torch.full_like(self.mean, float(init_log_var)))
+
+    def __len__(self) -> int:
+        return self.mean.shape[0]
+
+    def forward(self, index: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """index (...,) int64 -> mean (..., n_z) and log_var (..., n_z) or None."""
+        return self.mean[index], None if self.log_var is None else self.log_var[index]

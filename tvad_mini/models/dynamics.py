@@ -1,0 +1,40 @@
+"""Globally linear latent dynamics z' = A z + B u, and its action on Gaussians.
+
+A Gaussian q_t = N(mu, Sigma) maps to q_hat_{t+1} = N(A mu + B u, A Sigma A^T)
+(paper section 4.1); u enters as a known input, so it adds no variance.
+"""
+from __future__ import annotations
+
+import torch
+from torch import nn
+from torch.distributions import MultivariateNormal
+
+COV_JITTER = 1e-6  # added to the diagonal of A Sigma A^T so it stays positive definite
+
+
+class LinearDynamics(nn.Module):
+    """A (n_z, n_z) starts at the identity, B (n_z, n_u) small and random."""
+
+    def __init__(self, latent_dim: int, action_dim: int, b_scale: float = 0.1):
+        super().__init__()
+        self.A = nn.Parameter(torch.eye(latent_dim))
+        self.B = nn.Parameter(b_scale * torch.randn(latent_dim, action_dim))
+
+    def forward(self, z: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+        """z (..., n_z), u (..., n_u) -> A z + B u (..., n_z)."""
+        return z @ self.A.T + u @ self.B.T
+
+    def propagate(self, mean: torch.Tensor, cov: torch.Tensor, u: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """mean (..., n_z), cov (..., n_z, n_z), u (..., n_u) -> (A mean + B u, A cov A^T)."""
+        return self(mean, u), self.A @ cov @ self.A.T
+
+    def gaussian(self, mean: torch.Tensor, cov: torch.Tensor, u: torch.Tensor) -> MultivariateNormal:
+        """q_hat_{t+1} = N(A mean + B u, A cov A^T) as a batched MultivariateNormal."""
+        mean, cov = self.propagate(mean, cov, u)
+        eye = torch.eye(cov.shape[-1], dtype=cov.dtype)
+        return MultivariateNormal(mean, covariance_matrix=cov + COV_JITTER * eye)
+
+    def rollback(self, z: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+        """The latent one step earlier: z_t = A^{-1} (z_{t+1} - B u_t); (..., n_z), (..., n_u)."""
+        rhs = (z - u @ self.B.T).unsqueeze(-1)
+        return torch.linalg.solve(self.A, rhs).squeeze(-1)

@@ -1,0 +1,45 @@
+"""Pick torch's thread count by measurement: tiny models often run far faster on 1 thread.
+
+`use_fastest_threads()` times a few forward/backward passes of a small decoder-sized MLP
+at 1 thread and at torch's default, once per process, and keeps the faster setting.
+"""
+from __future__ import annotations
+
+import functools
+import time
+
+import torch
+
+from .models.decoder import mlp
+
+
+@torch.enable_grad()
+def time_passes(n_threads: int, repeats: int = 10, batch: int = 256) -> float:
+    """Median seconds of one forward/backward pass of a 2-128-128-96 MLP at n_threads."""
+    torch.set_num_threads(n_threads)
+    with torch.random.fork_rng():
+        torch.manual_seed(0)
+        net, z = mlp([2, 128, 128, 96]), torch.randn(batch, 2)
+    times = []
+    for _ in range(repeats + 2):   # the first two warm up
+        start = time.perf_counter()
+        net(z).square().mean().backward()
+        times.append(time.perf_counter() - start)
+    return sorted(times[2:])[repeats // 2]
+
+
+@functools.cache
+def fastest_num_threads() -> int:
+    """The faster of 1 thread and torch's default thread count, measured once per process."""
+    default = torch.get_num_threads()
+    if default == 1:
+        return 1
+    timings = {1: time_passes(1), default: time_passes(default)}
+    return min(timings, key=timings.get)
+
+
+def use_fastest_threads() -> int:
+    """Set torch to the measured fastest thread count; returns it."""
+    n = fastest_num_threads()
+    torch.set_num_threads(n)
+    return n
