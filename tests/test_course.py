@@ -4,7 +4,9 @@ from pathlib import Path
 import nbformat
 import numpy as np
 import pytest
+import torch
 from nbclient import NotebookClient
+from torch.distributions import MultivariateNormal, kl_divergence
 
 import tvad_mini as tv
 from tvad_mini import aliasing, checks, course
@@ -139,3 +141,44 @@ def test_encoder_floor_check():
         checks.check_encoder_floor(floor_without_actions)
     with pytest.raises(checks.CheckFailed, match="Hint: group the transitions"):   # all transitions, ignoring history
         checks.check_encoder_floor(lambda data, k: aliasing.encoder_floor(data, 1))
+
+
+# ---------------------------------------------------------------- problem set 02 checks
+
+def test_predicted_gaussian_check():
+    assert checks.check_predicted_gaussian(checks.reference_predicted_gaussian) == 8
+    with pytest.raises(checks.CheckFailed, match="cov_hat"):          # A^T Sigma A instead of A Sigma A^T
+        checks.check_predicted_gaussian(lambda A, B, m, v, u: (m @ A.T + u @ B.T, A.T @ torch.diag_embed(v) @ A))
+    with pytest.raises(checks.CheckFailed, match="mean_hat"):         # A z without transposing for row vectors
+        checks.check_predicted_gaussian(lambda A, B, m, v, u: (m @ A + u @ B.T, A @ torch.diag_embed(v) @ A.T))
+    with pytest.raises(checks.CheckFailed, match="return a tuple"):
+        checks.check_predicted_gaussian(lambda A, B, m, v, u: m)
+
+
+def test_gaussian_kl_check():
+    def kl(mp, cp, mq, cq):
+        return kl_divergence(MultivariateNormal(mp, cp), MultivariateNormal(mq, cq))
+    assert checks.check_gaussian_kl(kl) == 5
+    with pytest.raises(checks.CheckFailed, match="gaussian_kl"):       # the KL the wrong way round
+        checks.check_gaussian_kl(lambda mp, cp, mq, cq: kl(mq, cq, mp, cp))
+    with pytest.raises(checks.CheckFailed, match="Hint: KL"):          # forgets the log-determinants
+        checks.check_gaussian_kl(lambda mp, cp, mq, cq: kl(mp, cp, mq, cq) - 0.5 * (torch.logdet(cq) - torch.logdet(cp)))
+
+
+def test_vad_loss_terms_check():
+    assert checks.check_vad_loss_terms(checks.reference_vad_terms) == 4
+
+    def reg_without_half(decoder, A, B, batch):
+        terms = checks.reference_vad_terms(decoder, A, B, batch)
+        return {**terms, "reg": 2 * terms["reg"]}
+
+    def pred_from_z_t(decoder, A, B, batch):       # predicts x_{t+1} from a sample of q_t, not of q_hat
+        return {**checks.reference_vad_terms(decoder, A, B, batch),
+                "pred": checks.reference_vad_terms(decoder, torch.eye(2, dtype=torch.float64), 0 * B, batch)["pred"]}
+
+    with pytest.raises(checks.CheckFailed, match="the term 'reg' is off"):
+        checks.check_vad_loss_terms(reg_without_half)
+    with pytest.raises(checks.CheckFailed, match="the term 'pred' is off"):
+        checks.check_vad_loss_terms(pred_from_z_t)
+    with pytest.raises(checks.CheckFailed, match="return a dict"):
+        checks.check_vad_loss_terms(lambda *args: 0.0)

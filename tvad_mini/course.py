@@ -149,7 +149,7 @@ def check_against_reference(student, reference, cases, name: str, hint: str = ""
 
 def _short(value) -> str:
     """A short description of an argument for messages."""
-    if hasattr(value, "shape") and getattr(value, "size", 0) > 6:
+    if hasattr(value, "shape") and int(np.prod(value.shape)) > 6:
         return f"<{type(value).__name__} of shape {tuple(value.shape)}>"
     if hasattr(value, "n_traj"):
         return f"<{value.n_traj} trajectories of {value.horizon} steps>"
