@@ -12,6 +12,8 @@ import control
 import cvxpy as cp
 import numpy as np
 
+from .envs import make_env
+
 
 def _matrix(value, name: str) -> np.ndarray:
     if hasattr(value, "detach"):
@@ -55,6 +57,16 @@ def _as_latents(z, name: str, n_z: int) -> np.ndarray:
     return z
 
 
+def world_box(model) -> tuple[np.ndarray, np.ndarray]:
+    """The action box of the world a model was made for: (low, high), each (n_u,)."""
+    if hasattr(model, "action_low"):
+        return model.action_low, model.action_high
+    if hasattr(model, "env_name"):
+        env = make_env(model.env_name)
+        return env.action_low, env.action_high
+    raise ValueError("action_low and action_high are needed: pass them or use a model made for a world")
+
+
 class LatentController:
     """Shared set-up: the model's (A, B), cost matrices and the action box."""
 
@@ -68,10 +80,10 @@ class LatentController:
                              "reached by B, so no controller can drive the latent to the goal")
         self.Q = _cost_matrix(Q, "Q", n_z, np.eye(n_z), definite=False)
         self.R = _cost_matrix(R, "R", n_u, r * np.eye(n_u), definite=True)
-        low = getattr(model, "action_low", None) if action_low is None else action_low
-        high = getattr(model, "action_high", None) if action_high is None else action_high
+        low, high = action_low, action_high
         if low is None or high is None:
-            raise ValueError("action_low and action_high are needed: pass them or use a model that knows its world's box")
+            box = world_box(model)
+            low, high = box[0] if low is None else low, box[1] if high is None else high
         self.action_low = np.broadcast_to(np.asarray(low, dtype=np.float64), (n_u,)).copy()
         self.action_high = np.broadcast_to(np.asarray(high, dtype=np.float64), (n_u,)).copy()
         self.K, self.S, _ = control.dlqr(self.A, self.B, self.Q, self.R)   # u = -K (z - z_goal)
