@@ -36,6 +36,13 @@ def figures(args) -> int:
     return 0
 
 
+def reproduce(args) -> int:
+    """Measure one of the paper's tables on our simulations."""
+    from .reproduce import run
+    run(args.task, args.quick, args.out, args.json, progress=not args.no_progress)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m tvad_mini", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True, metavar="command")
@@ -47,6 +54,13 @@ def build_parser() -> argparse.ArgumentParser:
     fig = commands.add_parser("figures", help="write the README's figures (computed, not drawn by hand)")
     fig.add_argument("--out", default=course.ROOT / "docs", help="folder for the PNG files")
     fig.set_defaults(run=figures)
+    rep = commands.add_parser("reproduce", help="measure a table of the paper on our simulations (moving-block: Table 1)")
+    rep.add_argument("task", choices=["moving-block"], help="moving-block: Table 1 with LQR and MPC rows")
+    rep.add_argument("--quick", action="store_true", help="quarter-length training, 30 trials: a smoke run, not the reference numbers")
+    rep.add_argument("--out", default=None, help="folder for the figures")
+    rep.add_argument("--json", default=None, help="file for the numbers as JSON")
+    rep.add_argument("--no-progress", action="store_true", help="no progress bars")
+    rep.set_defaults(run=reproduce)
     return parser
 
 

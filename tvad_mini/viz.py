@@ -59,3 +59,31 @@ def plot_diverging_pair(env: MovingBlock, pair, action):
                          title=f"after u = {tuple(int(v) for v in action)}: different")
     fig.tight_layout()
     return fig
+
+
+def state_colours(states, env: MovingBlock) -> np.ndarray:
+    """An RGB colour per state (n, 2) -> (n, 3): red grows with x, blue with y."""
+    s = np.asarray(states, dtype=float) / env.state_high
+    return np.stack([s[:, 0], 0.35 * np.ones(len(s)), s[:, 1]], axis=1)
+
+
+def plot_latent_space(latents, states, env: MovingBlock, ax=None, title: str = "latent space", **scatter):
+    """Latents (n, 2) coloured by their true states (n, 2): red = x, blue = y."""
+    ax = _axes(ax)
+    latents = np.asarray(latents)
+    ax.scatter(latents[:, 0], latents[:, 1], c=state_colours(states, env), s=scatter.pop("s", 6), **scatter)
+    ax.set(title=title, xlabel="$z_1$", ylabel="$z_2$")
+    return ax
+
+
+def plot_controlled_trajectory(env: MovingBlock, trajectory: dict, trial: int = 0, goal=None, ax=None, title: str = ""):
+    """The block's path (x, y) in one closed-loop trial, from `trajectory` of tv.closed_loop."""
+    ax = _axes(ax)
+    path = trajectory["states"][trial]
+    ax.plot(path[:, 0], path[:, 1], "o-", color="tab:orange", ms=4, label="block (x, y)")
+    ax.plot(*path[0], "s", color="0.3", label="start")
+    if goal is not None:
+        ax.plot(*np.asarray(goal), "*", color="tab:green", ms=14, label="goal")
+    ax.set(xlim=(-0.5, env.state_high[0] + 0.5), ylim=(env.state_high[1] + 0.5, -0.5), xlabel="x", ylabel="y",
+           title=title, aspect="equal")
+    return ax

@@ -1,0 +1,131 @@
+"""The paper's tables measured on our simulations: `python -m tvad_mini reproduce <task>`."""
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import aliasing, viz
+from .closed_loop import closed_loop, control_trials
+from .control import LQR, MPC
+from .envs import make_env
+from .evaluate import NAMES, prediction_errors
+from .models import make_model
+from .pretrained import pretrained, recipe, recipe_data
+from .train import train
+
+KINDS = ("ae", "e2c", "ad", "vad")
+CONTROL = {"steps": 10, "r": 0.1, "mpc_horizon": 10, "n_candidates": 64, "seed": 0}
+
+
+def moving_block_models(quick: bool, progress: bool) -> dict:
+    """The four reference models; with `quick`, trained for a quarter of the recipe's steps
+    (not cached, not the reference numbers)."""
+    if not quick:
+        return {kind: pretrained("moving_block", kind, progress=progress) for kind in KINDS}
+    env, (train_data, _) = make_env("moving_block"), recipe_data("moving_block")
+    models = {}
+    for kind in KINDS:
+        spec = recipe("moving_block", kind)
+        models[kind] = make_model(kind, env, **spec["config"])
+        options = {**spec["train"], "steps": max(1, spec["train"].get("steps", 1000) // 4)}
+        train(models[kind], train_data, seed=spec["seed"], progress=progress, **options)
+    return models
+
+
+def moving_block(quick: bool = False, progress: bool = True) -> dict:
+    """Table 1: LQR (and MPC) pose errors after 10 steps from random starts to unaliased goals,
+    reconstruction and 1/5/10-step prediction errors on the 500 test trajectories."""
+    start = time.perf_counter()
+    env = make_env("moving_block")
+    models = moving_block_models(quick, progress)
+    _, test = recipe_data("moving_block")
+    n_trials = 30 if quick else 100
+    starts, goals = control_trials(env, n_trials, seed=CONTROL["seed"])
+    rows, trajectories = {}, {}
+    for kind, model in models.items():
+        errors = prediction_errors(model, test[:100] if quick else test)
+        row = {"reconstruction": errors["reconstruction"], **{f"pred_{h}": errors[h] for h in (1, 5, 10)}}
+        for name, controller in (("lqr", LQR(model, r=CONTROL["r"])),
+                                 ("mpc", MPC(model, horizon=CONTROL["mpc_horizon"], r=CONTROL["r"]))):
+            result = closed_loop(env, model, controller, starts, goals, CONTROL["steps"], seed=CONTROL["seed"],
+                                 n_candidates=CONTROL["n_candidates"])
+            row[f"{name}_mean"], row[f"{name}_std"] = float(result.errors.mean()), float(result.errors.std())
+            row[f"{name}_success"] = result.success_rate
+            trajectories[(kind, name)] = result.trajectory
+        rows[kind] = row
+    return {"task": "moving-block", "quick": quick, "n_trials": n_trials, "control": CONTROL,
+            "encoder_floor": aliasing.encoder_floor(test, 1), "rows": rows,
+            "seconds": time.perf_counter() - start, "_models": models, "_trajectories": trajectories,
+            "_goals": goals}
+
+
+def table1_markdown(results: dict) -> str:
+    """Table 1 in the paper's layout, then the MPC rows."""
+    head = ("| Method | LQR Pose Error Mean | LQR Std | Reconstruction Error | Prediction Error 1 step "
+            "| 5 step | 10 step |\n|---|---|---|---|---|---|---|")
+    lines = [head]
+    for kind, r in results["rows"].items():
+        lines.append(f"| {NAMES[kind]} | {r['lqr_mean']:.2f} | {r['lqr_std']:.2f} | {r['reconstruction']:.2e} | "
+                     f"{1e3 * r['pred_1']:.2f}e-3 | {1e3 * r['pred_5']:.2f}e-3 | {1e3 * r['pred_10']:.2f}e-3 |")
+    lines += ["", "| Method | MPC Pose Error Mean | MPC Std | exactly on goal (LQR) | exactly on goal (MPC) |",
+              "|---|---|---|---|---|"]
+    for kind, r in results["rows"].items():
+        lines.append(f"| {NAMES[kind]} | {r['mpc_mean']:.2f} | {r['mpc_std']:.2f} | {r['lqr_success']:.0%} | "
+                     f"{r['mpc_success']:.0%} |")
+    lines.append(f"\nPose errors in cells (Manhattan) after {results['control']['steps']} steps over "
+                 f"{results['n_trials']} trials; errors are per-pixel MSE; encoder floor {results['encoder_floor']:.2e}.")
+    return "\n".join(lines)
+
+
+def moving_block_figures(results: dict, out: Path) -> list[Path]:
+    """The latent spaces of the four models and one LQR-controlled trajectory per model."""
+    import matplotlib.pyplot as plt
+    env, (train_data, _) = make_env("moving_block"), recipe_data("moving_block")
+    states = train_data.states.reshape(-1, 2)
+    fig, axes = plt.subplots(1, 4, figsize=(15, 3.6))
+    for ax, (kind, model) in zip(axes, results["_models"].items()):
+        viz.plot_latent_space(training_latents(model, train_data), states, env, ax=ax, title=NAMES[kind])
+    fig.tight_layout()
+    paths = [out / "moving_block_latents.png"]
+    fig.savefig(paths[-1], dpi=80)
+    fig, axes = plt.subplots(1, 4, figsize=(15, 3.6))
+    for ax, kind in zip(axes, results["_models"]):
+        trajectory = results["_trajectories"][(kind, "lqr")]
+        viz.plot_controlled_trajectory(env, trajectory, 0, results["_goals"][0], ax=ax, title=f"{NAMES[kind]} + LQR")
+    fig.tight_layout()
+    paths.append(out / "moving_block_control.png")
+    fig.savefig(paths[-1], dpi=80)
+    plt.close("all")
+    return paths
+
+
+def training_latents(model, data) -> np.ndarray:
+    """The latent of every training state (N * (T+1), n_z): codebook means for AD/VAD, the
+    encoder's latent for AE/E2C."""
+    if model.decoder_only:
+        return model.codebook.mean.detach().numpy()
+    return model.embed(data.obs.reshape(-1, *model.obs_shape)).numpy()
+
+
+def run(task: str, quick: bool, out, json_path, progress: bool = True) -> dict:
+    """Run a task, print its table, write figures to `out` and the numbers to `json_path`."""
+    if task != "moving-block":
+        raise ValueError(f"unknown task {task!r}; expected 'moving-block'")
+    results = moving_block(quick=quick, progress=progress)
+    print(table1_markdown(results))
+    if out is not None:
+        import matplotlib
+        matplotlib.use("Agg")
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        for path in moving_block_figures(results, out):
+            print(f"wrote {path}")
+    if json_path is not None:
+        public = {k: v for k, v in results.items() if not k.startswith("_")}
+        Path(json_path).write_text(json.dumps(public, indent=2))
+        print(f"wrote {json_path}")
+    print(f"took {results['seconds']:.0f} s")
+    return results
