@@ -182,3 +182,42 @@ def test_vad_loss_terms_check():
         checks.check_vad_loss_terms(pred_from_z_t)
     with pytest.raises(checks.CheckFailed, match="return a dict"):
         checks.check_vad_loss_terms(lambda *args: 0.0)
+
+
+# ---------------------------------------------------------------- problem set 04 checks
+
+def riccati(A, B, Q, R, S):
+    return Q + A.T @ S @ A - A.T @ S @ B @ np.linalg.solve(R + B.T @ S @ B, B.T @ S @ A)
+
+
+def test_dare_iteration_check():
+    import control
+    assert checks.check_dare_iteration(lambda A, B, Q, R: control.dare(A, B, Q, R)[0]) == 5
+    with pytest.raises(checks.CheckFailed, match="dare_iteration"):           # one step is not the fixed point
+        checks.check_dare_iteration(lambda A, B, Q, R: riccati(A, B, Q, R, Q))
+    with pytest.raises(checks.CheckFailed, match="Hint"):                    # control.dare's order mixed up: L is K
+        checks.check_dare_iteration(lambda A, B, Q, R: control.dare(A, B, Q, R)[2])
+
+
+def test_lqr_step_check():
+    assert checks.check_lqr_step(lambda K, z, g, lo, hi: np.clip(-(z - g) @ K.T, lo, hi)) == 4
+    with pytest.raises(checks.CheckFailed, match="entries differ"):           # forgets the box
+        checks.check_lqr_step(lambda K, z, g, lo, hi: -(z - g) @ K.T)
+    with pytest.raises(checks.CheckFailed, match="entries differ"):           # K applied the wrong way round
+        checks.check_lqr_step(lambda K, z, g, lo, hi: np.clip(-(z - g) @ K, lo, hi))
+
+
+def test_mpc_action_check():
+    from types import SimpleNamespace
+
+    from tvad_mini.control import LQR, MPC
+
+    def library(A, B, Q, R, S, z0, goal, horizon, lo, hi):
+        return MPC(SimpleNamespace(A=A, B=B, action_low=lo, action_high=hi), horizon=horizon, Q=Q, R=R).act(z0[None], goal[None])[0]
+
+    def unconstrained(A, B, Q, R, S, z0, goal, horizon, lo, hi):     # no box: plain LQR
+        return LQR(SimpleNamespace(A=A, B=B, action_low=-1e9, action_high=1e9), Q=Q, R=R).act(z0[None], goal[None])[0]
+
+    assert checks.check_mpc_action(library) == 3
+    with pytest.raises(checks.CheckFailed, match="mpc_action"):
+        checks.check_mpc_action(unconstrained)

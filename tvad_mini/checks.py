@@ -186,5 +186,68 @@ def check_vad_loss_terms(vad_loss_terms, seed: int = 0) -> int:
                                    difference=difference)
 
 
+# ---------------------------------------------------------------- problem set 04: LQR and MPC
+
+def random_system(rng: np.random.Generator, n: int = 2, m: int = 2):
+    """A stabilisable (A, B) near an integrator and SPD costs Q, R."""
+    A = np.eye(n) + 0.15 * rng.standard_normal((n, n))
+    B = np.eye(n, m) + 0.3 * rng.standard_normal((n, m))
+    q, r = rng.standard_normal((n, n)), rng.standard_normal((m, m))
+    return A, B, q @ q.T + 0.5 * np.eye(n), 0.1 * (r @ r.T) + 0.1 * np.eye(m)
+
+
+def check_dare_iteration(dare_iteration, seed: int = 0) -> int:
+    """dare_iteration(A, B, Q, R) -> S must match control.dare's X."""
+    import control
+    rng = np.random.default_rng(seed)
+    cases = [random_system(rng) for _ in range(4)] + [random_system(rng, 3, 1)]
+    return check_against_reference(dare_iteration, lambda A, B, Q, R: control.dare(A, B, Q, R)[0], cases,
+                                   "dare_iteration", hint="start from S = Q and repeat S <- Q + A'SA - A'SB "
+                                   "(R + B'SB)^-1 B'SA until it stops changing (a few hundred iterations).",
+                                   difference=lambda got, want: describe_difference(got, want, atol=1e-6, rtol=1e-6))
+
+
+def _box_model(A, B, low, high):
+    from types import SimpleNamespace
+    return SimpleNamespace(A=A, B=B, action_low=low, action_high=high)
+
+
+def check_lqr_step(lqr_step, seed: int = 0) -> int:
+    """lqr_step(K, z, z_goal, low, high) -> clip(-K (z - z_goal)) row by row."""
+    from .control import LQR
+    rng = np.random.default_rng(seed)
+    cases = []
+    for scale in (0.1, 1.0, 10.0, 10.0):
+        A, B, Q, R = random_system(rng)
+        K = LQR(_box_model(A, B, -3, 3), Q=Q, R=R).K
+        cases.append((K, scale * rng.standard_normal((6, 2)), scale * rng.standard_normal((6, 2)), -np.full(2, 3.0),
+                      np.full(2, 3.0)))
+    return check_against_reference(
+        lqr_step, lambda K, z, g, lo, hi: np.clip(-(z - g) @ K.T, lo, hi), cases, "lqr_step",
+        hint="z and z_goal are batches of rows, so the feedback is -(z - z_goal) @ K.T; then clip to [low, high].")
+
+
+def check_mpc_action(mpc_action, seed: int = 0) -> int:
+    """mpc_action(A, B, Q, R, S, z0, z_goal, horizon, low, high) -> the first optimal action (n_u,)."""
+    import control
+    from .control import MPC
+    rng = np.random.default_rng(seed)
+    cases = []
+    for scale in (0.3, 5.0, 20.0):
+        A, B, Q, R = random_system(rng)
+        cases.append((A, B, Q, R, control.dare(A, B, Q, R)[0], scale * rng.standard_normal(2), np.zeros(2), 6,
+                      -np.full(2, 1.0), np.full(2, 1.0)))
+
+    def reference(A, B, Q, R, S, z0, goal, horizon, low, high):
+        return MPC(_box_model(A, B, low, high), horizon=horizon, Q=Q, R=R).act(z0[None], goal[None])[0]
+
+    return check_against_reference(mpc_action, reference, cases, "mpc_action",
+                                   hint="cost: sum over t=1..H-1 of (z_t - z_g)'Q(z_t - z_g), plus u_t'Ru_t for "
+                                        "t=0..H-1, plus the terminal (z_H - z_g)'S(z_H - z_g); constraints: the "
+                                        "dynamics from z_0 and low <= u_t <= high.",
+                                   difference=lambda got, want: describe_difference(got, want, atol=2e-3, rtol=1e-3))
+
+
 __all__ = ["CheckFailed", "check_aliasing_classes", "check_encoder_floor", "check_gaussian_kl", "check_observe_state",
-           "check_predicted_gaussian", "check_vad_loss_terms"]
+           "check_predicted_gaussian", "check_vad_loss_terms", "check_dare_iteration", "check_lqr_step",
+           "check_mpc_action"]
