@@ -50,3 +50,69 @@ def aliasing_explorer(env: MovingBlock) -> W.Widget:
     y.observe(redraw, "value")
     redraw()
     return W.VBox([W.HBox([x, y]), out])
+
+
+def controlled_trial(env: MovingBlock, model, start, goal, q1: float = 1.0, q2: float = 1.0, r: float = 0.1,
+                     controller: str = "lqr", steps: int = 10, seed: int = 0) -> dict:
+    """One closed-loop trial from `start` to `goal` (states (2,)) with Q = diag(q1, q2), R = r I;
+    returns tv.closed_loop's trajectory plus the final pose error under "error"."""
+    from .closed_loop import closed_loop
+    from .control import LQR, MPC
+    Q = np.diag([q1, q2])
+    ctrl = LQR(model, Q=Q, r=r) if controller == "lqr" else MPC(model, horizon=10, Q=Q, r=r)
+    result = closed_loop(env, model, ctrl, np.atleast_2d(start), np.atleast_2d(goal), steps, seed=seed)
+    return {**result.trajectory, "error": float(result.errors[0])}
+
+
+def show_controlled_step(env: MovingBlock, model, trial: dict, step: int, goal):
+    """The world and the latent space at `step` of a trial from `controlled_trial`: the block,
+    the goal (green outline), the tracker's candidates (grey), the chosen latent (orange) and
+    the goal latent (green star). Returns the figure."""
+    fig, (left, right) = plt.subplots(1, 2, figsize=(8, 3.6))
+    viz.draw_block_world(env, trial["states"][0, step], ax=left, title=f"step {step}: {tuple(trial['states'][0, step])}")
+    left.add_patch(plt.Rectangle(np.asarray(goal, dtype=float), env.block_width, env.block_height, fill=False,
+                                 ec="tab:green", lw=2))
+    if getattr(model, "decoder_only", False):
+        cloud = model.codebook.mean.detach().numpy()
+        right.scatter(cloud[:, 0], cloud[:, 1], s=1, c="0.85")
+    right.scatter(*trial["candidates"][0, step].T, s=10, c="0.4", label="candidates")
+    right.plot(*trial["latents"][0, :step + 1].T, "o-", c="tab:orange", ms=4, label="chosen latent")
+    right.plot(*trial["goal_latents"][0], "*", c="tab:green", ms=14, label="goal latent")
+    right.set(title="latent space", xlabel="$z_1$", ylabel="$z_2$")
+    right.legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    return fig
+
+
+def control_explorer(env: MovingBlock, model, start=(15, 5), goal=(5, 0)) -> W.Widget:
+    """Pick a start and a goal, tune Q and R, and step through the controlled trajectory."""
+    high = env.state_high
+    sx, sy = W.IntSlider(start[0], 0, int(high[0]), description="start x"), W.IntSlider(start[1], 0, int(high[1]), description="start y")
+    gx, gy = W.IntSlider(goal[0], 0, int(high[0]), description="goal x"), W.IntSlider(goal[1], 0, int(high[1]), description="goal y")
+    opts = dict(min=-2, max=2, step=0.25, continuous_update=False)
+    q1, q2 = W.FloatLogSlider(1.0, description="Q[0,0]", **opts), W.FloatLogSlider(1.0, description="Q[1,1]", **opts)
+    r = W.FloatLogSlider(0.1, description="R = r I", **{**opts, "min": -3, "max": 1})
+    which = W.ToggleButtons(options=["lqr", "mpc"], description="controller")
+    step = W.IntSlider(0, 0, 10, description="step")
+    for slider in (sx, sy, gx, gy):
+        slider.continuous_update = False
+    out, trial = W.Output(), {}
+
+    def rerun(_=None):
+        trial.update(controlled_trial(env, model, (sx.value, sy.value), (gx.value, gy.value), q1.value, q2.value,
+                                      r.value, which.value))
+        redraw()
+
+    def redraw(_=None):
+        with out:
+            out.clear_output(wait=True)
+            fig = show_controlled_step(env, model, trial, step.value, (gx.value, gy.value))
+            display(fig)
+            plt.close(fig)
+            print(f"final pose error after 10 steps: {trial['error']:.0f} cells")
+
+    for w in (sx, sy, gx, gy, q1, q2, r, which):
+        w.observe(rerun, "value")
+    step.observe(redraw, "value")
+    rerun()
+    return W.VBox([W.HBox([sx, sy, gx, gy]), W.HBox([q1, q2, r]), W.HBox([which, step]), out])
