@@ -32,3 +32,19 @@ def test_aliased_with_excludes_itself():
     env = tv.make_env("moving_block")
     states = widgets.aliased_with(env, np.array([0, 0]))
     assert len(states) == 35 and not (states == [0, 0]).all(axis=1).any()
+
+
+def test_control_explorer_callbacks(capsys):
+    env = tv.make_env("moving_block")
+    model = tv.make_model("vad", env, hidden=32)
+    tv.train(model, tv.collect(env, 20, 6, seed=0), seed=0, progress=False, steps=20)
+    trial = widgets.controlled_trial(env, model, (15, 5), (5, 0), q1=2.0, q2=0.5, r=0.1, controller="mpc", steps=3)
+    assert trial["states"].shape == (1, 4, 2) and trial["error"] == env.pose_error(trial["states"][:, -1], [[5, 0]])[0]
+    fig = widgets.show_controlled_step(env, model, trial, step=3, goal=(5, 0))
+    assert len(fig.axes) == 2
+    plt.close(fig)
+    box = widgets.control_explorer(env, model)
+    step_slider = box.children[2].children[1]
+    step_slider.value = 4
+    assert "final pose error after 10 steps" in capsys.readouterr().out
+    plt.close("all")
