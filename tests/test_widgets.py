@@ -48,3 +48,18 @@ def test_control_explorer_callbacks(capsys):
     step_slider.value = 4
     assert "final pose error after 10 steps" in capsys.readouterr().out
     plt.close("all")
+
+
+def test_tracking_explorer_callbacks():
+    env = tv.make_env("moving_block")
+    data = tv.collect(env, 20, 6, seed=0)
+    model = tv.make_model("ad", env, hidden=32)
+    tv.train(model, data, seed=0, progress=False, steps=20)
+    track = widgets.tracked_trajectory(model, data, index=3, n_candidates=8)
+    assert track["candidates"].shape == (7, 8, 2) and track["chosen"].shape == (7, 2)
+    assert track["predicted"].shape == (6, 8, 12)
+    for t in (0, 6):
+        plt.close(widgets.show_tracking_step(env, model, track, t))
+    box = widgets.tracking_explorer(env, model, data, index=1)
+    box.children[0].value = 2
+    plt.close("all")

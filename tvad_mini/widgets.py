@@ -116,3 +116,64 @@ def control_explorer(env: MovingBlock, model, start=(15, 5), goal=(5, 0)) -> W.W
     step.observe(redraw, "value")
     rerun()
     return W.VBox([W.HBox([sx, sy, gx, gy]), W.HBox([q1, q2, r]), W.HBox([which, step]), out])
+
+
+def tracked_trajectory(model, data, index: int, n_candidates: int = 64, seed: int = 0) -> dict:
+    """Track trajectory `index` of `data` with a LatentTracker and record, per time t:
+    candidates (T+1, K, n_z), chosen latents (T+1, n_z), and the decoded prediction of x_{t+1}
+    from the chosen latent and u_t, (T, *obs_shape)."""
+    import torch
+
+    from .inference import LatentTracker
+    tracker = LatentTracker(model, n_candidates=n_candidates, seed=seed)
+    obs, actions = data.obs[index:index + 1], data.actions[index:index + 1]
+    chosen, candidates = [tracker.reset(obs[:, 0])], [tracker.candidates]
+    for t in range(data.horizon):
+        chosen.append(tracker.update(actions[:, t], obs[:, t + 1]))
+        candidates.append(tracker.candidates)
+    chosen = torch.cat(chosen)
+    with torch.no_grad():
+        predicted = model.decode(model.dynamics(chosen[:-1], torch.as_tensor(actions[0], dtype=torch.float32)))
+    return {"states": data.states[index], "obs": obs[0], "actions": actions[0], "chosen": chosen.numpy(),
+            "candidates": torch.cat(candidates).numpy(), "predicted": predicted.numpy()}
+
+
+def show_tracking_step(env: MovingBlock, model, track: dict, t: int):
+    """The true state at time t, the latent space with the tracker's candidates and its choice, and
+    the decoded prediction of the next observation against the truth. Returns the figure."""
+    fig, axes = plt.subplots(1, 4, figsize=(13, 3.3), width_ratios=(1, 1.2, 1, 1))
+    viz.draw_block_world(env, track["states"][t], ax=axes[0], title=f"t = {t}: state {tuple(track['states'][t])}")
+    if getattr(model, "decoder_only", False):
+        cloud = model.codebook.mean.detach().numpy()
+        axes[1].scatter(cloud[:, 0], cloud[:, 1], s=1, c="0.85")
+    axes[1].scatter(*track["candidates"][t].T, s=10, c="0.35", label="candidates")
+    axes[1].plot(*track["chosen"][t], "o", c="tab:orange", ms=9, label="chosen")
+    axes[1].set(title="latent space", xlabel="$z_1$", ylabel="$z_2$")
+    axes[1].legend(fontsize=7)
+    if t < len(track["predicted"]):
+        u = tuple(int(v) for v in track["actions"][t])
+        viz.draw_observation(track["predicted"][t], ax=axes[2], title=f"predicted x(t+1) after u = {u}", cmap="Oranges")
+        viz.draw_observation(track["obs"][t + 1], ax=axes[3], title="true x(t+1)")
+    else:
+        for ax in axes[2:]:
+            ax.axis("off")
+    fig.tight_layout()
+    return fig
+
+
+def tracking_explorer(env: MovingBlock, model, data, index: int = 0) -> W.Widget:
+    """A time slider stepping through one tracked trajectory of `data`."""
+    track = tracked_trajectory(model, data, index)
+    t = W.IntSlider(0, 0, data.horizon, description="time t")
+    out = W.Output()
+
+    def redraw(_=None):
+        with out:
+            out.clear_output(wait=True)
+            fig = show_tracking_step(env, model, track, t.value)
+            display(fig)
+            plt.close(fig)
+
+    t.observe(redraw, "value")
+    redraw()
+    return W.VBox([t, out])
