@@ -1,6 +1,7 @@
-"""Reconstruction and k-step prediction errors of a model (paper Table 1, right half).
+"""Reconstruction and k-step prediction errors of a model (paper Table 1, right half), and
+how well a tracker disambiguates aliased starts.
 
-The metric is the per-pixel MSE of decoded probabilities against the true observations,
+The error metric is the per-pixel MSE of decoded probabilities against the true observations,
 the same as tvad_mini.aliasing.encoder_floor, so the two can be compared.
 """
 from __future__ import annotations
@@ -8,7 +9,10 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from .aliasing import group_ids
 from .data import Trajectories
+from .envs import make_env
+from .inference import LatentTracker
 from .models.latent_models import LatentModel
 
 NAMES = {"ae": "AE", "e2c": "E2C", "ad": "AD", "vad": "VAD (ours)"}
@@ -58,3 +62,43 @@ def error_table(results: dict) -> str:
     rows = [f"| {NAMES.get(kind, kind)} | " + " | ".join(f"{errors[key]:.3e}" for key in ["reconstruction", *horizons])
             + " |" for kind, errors in results.items()]
     return "\n".join([head, rule, *rows])
+
+
+def aliased_start(env, test_data: Trajectories) -> np.ndarray:
+    """(N,) bool: True where a trajectory's first observation is shared by several states of
+    the (discrete) world, i.e. its start state is aliased."""
+    world = env.observe(env.all_states())
+    ids = group_ids(np.concatenate([world, test_data.obs[:, 0]]))
+    counts = np.bincount(ids[:len(world)], minlength=ids.max() + 1)
+    return counts[ids[len(world):]] > 1
+
+
+@torch.no_grad()
+def tracking_hits(model: LatentModel, test_data: Trajectories, n_actions: int = 3, n_candidates: int = 64,
+                  seed: int = 0, **tracker_options) -> tuple[np.ndarray, np.ndarray]:
+    """Track every test trajectory whose start is aliased for `n_actions` actions, then predict.
+
+    tracker.reset(x_0), tracker.update(u_t, x_{t+1}) for t < n_actions, then the selected
+    latent is rolled one step with u_{n_actions}, decoded and thresholded at 0.5. Returns
+    (hit (M,) bool: the prediction equals x_{n_actions + 1} in every pixel, index (M,) int64:
+    the trajectories used). All M trajectories are tracked in one batch.
+    """
+    if n_actions + 1 > test_data.horizon:
+        raise ValueError(f"n_actions + 1 must be <= the test horizon {test_data.horizon}, got {n_actions + 1}")
+    index = np.flatnonzero(aliased_start(make_env(model.env_name), test_data))
+    obs = torch.as_tensor(test_data.obs[index], dtype=torch.float32)
+    actions = torch.as_tensor(test_data.actions[index], dtype=torch.float32)
+    tracker = LatentTracker(model, n_candidates=n_candidates, seed=seed, **tracker_options)
+    z = tracker.reset(obs[:, 0])
+    for t in range(n_actions):
+        z = tracker.update(actions[:, t], obs[:, t + 1])
+    predicted = model.decode(model.dynamics(z, actions[:, n_actions])) > 0.5
+    hit = (predicted == (obs[:, n_actions + 1] > 0.5)).flatten(1).all(1)
+    return hit.numpy(), index
+
+
+def tracking_accuracy(model: LatentModel, test_data: Trajectories, n_actions: int = 3, n_candidates: int = 64,
+                      seed: int = 0, **tracker_options) -> float:
+    """Fraction of aliased-start test trajectories whose next observation after `n_actions`
+    tracked actions is predicted exactly (see tracking_hits)."""
+    return float(tracking_hits(model, test_data, n_actions, n_candidates, seed, **tracker_options)[0].mean())

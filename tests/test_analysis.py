@@ -1,0 +1,146 @@
+"""Tests of tvad_mini.analysis: topology scores, noise sensitivity (Table 5), embedding cost (Table 4)."""
+import numpy as np
+import pytest
+
+import tvad_mini as tv
+from tvad_mini import analysis as an
+
+
+@pytest.fixture(scope="module")
+def env():
+    return tv.make_env("moving_block")
+
+
+@pytest.fixture(scope="module")
+def data(env):
+    return tv.collect(env, 30, 8, seed=0)
+
+
+@pytest.fixture(scope="module")
+def models(env, data):
+    trained = {}
+    for kind in ("ae", "ad", "vad"):
+        trained[kind] = tv.make_model(kind, env, hidden=32)
+        tv.train(trained[kind], data, steps=30, progress=False)
+    return trained
+
+
+@pytest.fixture(scope="module")
+def grid_states(env):
+    """Every state three times: (486, 2), with duplicates like a codebook."""
+    return np.repeat(env.all_states(), 3, axis=0).astype(float)
+
+
+def test_perfect_latent_scores_one(grid_states):
+    for distinct in (False, True):
+        assert an.neighbour_preservation(grid_states, grid_states, k=5, distinct=distinct) == 1.0
+        assert an.trustworthiness(grid_states, grid_states, k=5, distinct=distinct) == pytest.approx(1.0)
+    assert an.latent_step_jump(grid_states, grid_states, step=0.05)["jump"] == 0.0
+    assert an.duplicate_spread(grid_states, grid_states) == 0.0
+
+
+def test_scores_ignore_a_common_latent_scale(grid_states):
+    latents = 7.0 * grid_states + 3.0
+    assert an.neighbour_preservation(grid_states, latents, k=5) == 1.0
+    assert an.latent_step_jump(grid_states, latents, step=0.05)["jump"] == 0.0
+
+
+def test_shuffled_latent_scores_low(grid_states):
+    shuffled = grid_states[np.random.default_rng(0).permutation(len(grid_states))]
+    assert an.neighbour_preservation(grid_states, shuffled, k=5) < 0.2
+    assert an.trustworthiness(grid_states, shuffled, k=5) < 0.7
+    jump = an.latent_step_jump(grid_states, shuffled, step=0.05)
+    assert jump["jump"] > 0.5 * jump["chance"] > 2
+    assert an.duplicate_spread(grid_states, shuffled) > 1
+
+
+def test_scores_are_seeded(grid_states):
+    noisy = grid_states + np.random.default_rng(1).normal(0, 0.5, grid_states.shape)
+    a = an.neighbour_preservation(grid_states, noisy, n_points=200, seed=3)
+    assert a == an.neighbour_preservation(grid_states, noisy, n_points=200, seed=3)
+    assert an.latent_step_jump(grid_states, noisy, seed=3) == an.latent_step_jump(grid_states, noisy, seed=3)
+
+
+def test_distinct_states_merges_duplicates():
+    states = np.array([[0, 0], [1, 0], [0, 0]])
+    latents = np.array([[1.0, 2.0], [5.0, 5.0], [3.0, 4.0]])
+    unique, means = an.distinct_states(states, latents)
+    np.testing.assert_array_equal(unique, [[0, 0], [1, 0]])
+    np.testing.assert_allclose(means, [[2.0, 3.0], [5.0, 5.0]])
+
+
+def test_bad_arguments_raise(grid_states):
+    with pytest.raises(ValueError, match="same C"):
+        an.neighbour_preservation(grid_states, grid_states[:-1])
+    with pytest.raises(ValueError, match="k must be"):
+        an.neighbour_preservation(grid_states, grid_states, k=len(grid_states))
+    with pytest.raises(ValueError, match="finite"):
+        an.trustworthiness(grid_states, np.full_like(grid_states, np.nan))
+    with pytest.raises(ValueError, match="step"):
+        an.latent_step_jump(grid_states, grid_states, step=-1)
+
+
+def test_training_latents_shapes(models, data):
+    c = data.states.shape[0] * data.states.shape[1]
+    for model in models.values():
+        assert an.training_latents(model, data).shape == (c, model.latent_dim)
+    np.testing.assert_array_equal(an.training_latents(models["ad"], data), models["ad"].codebook.mean.detach().numpy())
+    assert an.training_states(data).shape == (c, 2)
+
+
+def test_latent_topology_and_markdown(models, data):
+    result = an.latent_topology(models, data, k=5, steps=(0.1,), n_points=100)
+    assert set(result) == {"ae", "ad", "vad"}
+    for scores in result.values():
+        assert 0 <= scores["neighbours"] <= 1 and 0 <= scores["trust_distinct"] <= 1
+        assert scores["jump"][0.1]["jump"] >= 0
+    table = an.topology_markdown(result)
+    assert sum(line.startswith("| ") for line in table.splitlines()) == 4 and "| VAD |" in table
+
+
+def test_noise_sensitivity_at_level_zero_recovers_the_entry(models):
+    decoder_only = {k: models[k] for k in ("ad", "vad")}
+    result = an.noise_sensitivity(decoder_only, levels=[0.0, 0.1], n_entries=20, seed=0, steps=0)
+    for kind in decoder_only:
+        assert result[kind]["latent"][0] == 0.0
+        assert result[kind]["latent"][1] == pytest.approx(0.01 * 2, rel=1.0)   # about level^2 n_z
+        assert result[kind]["state"][0] == pytest.approx(result[kind]["state_at_gth"])
+        assert result[kind]["exact"][0] == result[kind]["exact_at_gth"]
+    searched = an.noise_sensitivity(decoder_only, levels=[0.0], n_entries=20, seed=0, steps=5, lr=1e-4)
+    assert searched["ad"]["latent"][0] < 1e-3
+    assert searched == {**an.noise_sensitivity(decoder_only, levels=[0.0], n_entries=20, seed=0, steps=5, lr=1e-4),
+                        "seconds": searched["seconds"]}
+
+
+def test_noise_sensitivity_errors(models):
+    with pytest.raises(ValueError, match="decoder-only"):
+        an.noise_sensitivity({"ae": models["ae"]}, levels=[0.1], n_entries=5)
+    with pytest.raises(ValueError, match="levels"):
+        an.noise_sensitivity({"ad": models["ad"]}, levels=[-0.1], n_entries=5)
+    with pytest.raises(ValueError, match="n_entries"):
+        an.noise_sensitivity({"ad": models["ad"]}, levels=[0.1], n_entries=0)
+
+
+def test_table5_markdown_layout(models):
+    result = an.noise_sensitivity({k: models[k] for k in ("ad", "vad")}, levels=[0.001, 0.5], n_entries=5, steps=2)
+    lines = an.table5_markdown(result).splitlines()
+    assert lines[0] == ("| Noise Level | Latent Similarity AD | Latent Similarity VAD | "
+                        "State Similarity AD | State Similarity VAD |")
+    assert len(lines) == 4 and lines[2].startswith("| 0.001 |") and lines[3].startswith("| 0.5 |")
+    with pytest.raises(ValueError):
+        an.table5_markdown(result, kinds=("e2c",))
+
+
+def test_embedding_cost_and_table4(models, data):
+    obs = data.obs.reshape(-1, 8, 12)
+    result = an.embedding_cost(models, obs, batch_sizes=(1, 5), candidates={1: 4, 5: 2}, repeats={1: 1, 5: 1})
+    assert result["batch_sizes"] == [1, 5] and result["candidates"] == [4, 2]
+    for kind in models:
+        assert len(result[kind]["seconds"]) == 2 and all(0 <= a <= 1 for a in result[kind]["accuracy"])
+    table = an.table4_markdown(result)
+    assert "| Encoder-decoder (AE) time [s] |" in table and "| AD / AE time |" in table
+    assert "| VAD candidates | 4 | 2 |" in table
+    with pytest.raises(ValueError, match="candidate count"):
+        an.embedding_cost(models, obs, batch_sizes=(3,))
+    with pytest.raises(ValueError, match="batch_sizes"):
+        an.embedding_cost(models, obs, batch_sizes=(0,))
