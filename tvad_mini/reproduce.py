@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from . import aliasing, viz
+from .analysis import training_latents
 from .closed_loop import closed_loop, control_trials
 from .control import LQR, MPC
 from .envs import make_env
@@ -100,14 +101,6 @@ def moving_block_figures(results: dict, out: Path) -> list[Path]:
     fig.savefig(paths[-1], dpi=80)
     plt.close("all")
     return paths
-
-
-def training_latents(model, data) -> np.ndarray:
-    """The latent of every training state (N * (T+1), n_z): codebook means for AD/VAD, the
-    encoder's latent for AE/E2C."""
-    if model.decoder_only:
-        return model.codebook.mean.detach().numpy()
-    return model.embed(data.obs.reshape(-1, *model.obs_shape)).numpy()
 
 
 def run(task: str, quick: bool, out, json_path, progress: bool = True) -> dict:

@@ -1,0 +1,41 @@
+"""python -m tvad_mini reproduce: the table layout, and one quick end-to-end run."""
+import json
+
+import pytest
+
+from tvad_mini.__main__ import main
+from tvad_mini.reproduce import run, table1_markdown
+
+
+def fake_results():
+    row = {"lqr_mean": 0.5, "lqr_std": 1.0, "lqr_success": 0.9, "mpc_mean": 0.4, "mpc_std": 0.8, "mpc_success": 0.95,
+           "reconstruction": 1e-3, "pred_1": 2e-3, "pred_5": 3e-3, "pred_10": 4e-3}
+    return {"rows": {"ae": row, "vad": row}, "control": {"steps": 10}, "n_trials": 100, "encoder_floor": 9e-3}
+
+
+def test_table1_layout():
+    table = table1_markdown(fake_results()).splitlines()
+    assert table[0].startswith("| Method | LQR Pose Error Mean | LQR Std | Reconstruction Error | Prediction Error 1 step")
+    assert table[2] == "| AE | 0.50 | 1.00 | 1.00e-03 | 2.00e-3 | 3.00e-3 | 4.00e-3 |"
+    assert table[3].startswith("| VAD (ours) |")
+    assert any(line.startswith("| VAD (ours) | 0.40 | 0.80 | 90% | 95% |") for line in table)
+
+
+def test_unknown_task():
+    with pytest.raises(ValueError, match="unknown task"):
+        run("rod", quick=True, out=None, json_path=None)
+    with pytest.raises(SystemExit):
+        main(["reproduce", "rod"])
+
+
+def test_quick_run_writes_table_json_and_figures(tmp_path, capsys):
+    assert main(["reproduce", "moving-block", "--quick", "--no-progress", "--out", str(tmp_path),
+                 "--json", str(tmp_path / "table1.json")]) == 0
+    printed = capsys.readouterr().out
+    assert "| VAD (ours) |" in printed and "MPC Pose Error Mean" in printed
+    numbers = json.loads((tmp_path / "table1.json").read_text())
+    assert numbers["quick"] is True and set(numbers["rows"]) == {"ae", "e2c", "ad", "vad"}
+    for row in numbers["rows"].values():
+        assert 0 <= row["lqr_success"] <= 1 and row["lqr_mean"] >= 0 and row["pred_10"] > 0
+    for name in ("moving_block_latents.png", "moving_block_control.png"):
+        assert (tmp_path / name).stat().st_size > 1000
