@@ -221,3 +221,52 @@ def test_mpc_action_check():
     assert checks.check_mpc_action(library) == 3
     with pytest.raises(checks.CheckFailed, match="mpc_action"):
         checks.check_mpc_action(unconstrained)
+
+
+# ---------------------------------------------------------------- problem set 03 checks
+
+def bce_losses(decoder, z, obs):
+    logits = decoder(z)
+    return torch.nn.functional.binary_cross_entropy_with_logits(logits, obs[:, None].expand_as(logits), reduction="none")
+
+
+def test_candidate_losses_check():
+    assert checks.check_candidate_losses(lambda d, z, obs: bce_losses(d, z, obs).sum((-2, -1))) == 3
+    with pytest.raises(checks.CheckFailed, match="entries differ"):      # the mean over pixels, not the sum
+        checks.check_candidate_losses(lambda d, z, obs: bce_losses(d, z, obs).mean((-2, -1)))
+    with pytest.raises(checks.CheckFailed, match="entries differ"):      # BCE on logits as if they were probabilities
+        checks.check_candidate_losses(lambda d, z, obs: ((d(z) - obs[:, None]) ** 2).sum((-2, -1)))
+
+
+def adam_search(decoder, z0, obs, steps, lr, reduce=torch.sum, optimizer=torch.optim.Adam):
+    z = z0.detach().clone().requires_grad_(True)
+    opt = optimizer([z], lr=lr)
+    for _ in range(steps):
+        opt.zero_grad()
+        reduce(bce_losses(decoder, z, obs).sum((-2, -1))).backward()
+        opt.step()
+    return z.detach()
+
+
+def test_search_check():
+    assert checks.check_search(adam_search) == 3
+    with pytest.raises(checks.CheckFailed, match="Hint: one torch.optim.Adam"):   # plain gradient descent
+        checks.check_search(lambda *a: adam_search(*a, optimizer=torch.optim.SGD))
+    with pytest.raises(checks.CheckFailed, match="search"):                       # one step too few
+        checks.check_search(lambda d, z, obs, steps, lr: adam_search(d, z, obs, max(steps - 1, 0), lr))
+
+
+def test_nearest_entries_check():
+    def nearest(train_obs, obs, n):
+        return checks.reference_nearest_entries(train_obs, obs, n)
+    assert checks.check_nearest_entries(nearest) == 3
+    # ties broken differently (the last of the equally near entries) are also right
+    assert checks.check_nearest_entries(
+        lambda tr, obs, n: torch.cdist(obs.flatten(1), tr.flatten(1)).flip(1).topk(n, dim=1, largest=False).indices
+        .neg().add(len(tr) - 1)) == 3
+    with pytest.raises(checks.CheckFailed, match="not right"):                    # the farthest instead
+        checks.check_nearest_entries(lambda tr, obs, n: torch.cdist(obs.flatten(1), tr.flatten(1)).topk(n, dim=1).indices)
+    with pytest.raises(checks.CheckFailed, match="same entry twice"):
+        checks.check_nearest_entries(lambda tr, obs, n: nearest(tr, obs, 1).repeat(1, n))
+    with pytest.raises(checks.CheckFailed, match="shape"):
+        checks.check_nearest_entries(lambda tr, obs, n: nearest(tr, obs, n).T)

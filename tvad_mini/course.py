@@ -109,8 +109,7 @@ def stale_exercises(solutions=ROOT / "solutions", exercises=ROOT / "exercises") 
 
 def describe_difference(got, want, atol: float = 1e-6, rtol: float = 1e-5) -> str | None:
     """None when `got` matches `want` (numbers or arrays), else a sentence saying how it differs."""
-    if hasattr(got, "detach"):
-        got = got.detach().cpu().numpy()
+    got, want = (v.detach().cpu().numpy() if hasattr(v, "detach") else v for v in (got, want))
     try:
         got_array = np.asarray(got, dtype=np.float64)
     except (TypeError, ValueError):
