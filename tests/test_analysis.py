@@ -108,8 +108,11 @@ def test_noise_sensitivity_at_level_zero_recovers_the_entry(models):
         assert result[kind]["exact"][0] == result[kind]["exact_at_gth"]
     searched = an.noise_sensitivity(decoder_only, levels=[0.0], n_entries=20, seed=0, steps=5, lr=1e-4)
     assert searched["ad"]["latent"][0] < 1e-3
-    assert searched == {**an.noise_sensitivity(decoder_only, levels=[0.0], n_entries=20, seed=0, steps=5, lr=1e-4),
-                        "seconds": searched["seconds"]}
+    again = an.noise_sensitivity(decoder_only, levels=[0.0], n_entries=20, seed=0, steps=5, lr=1e-4)
+    for kind in decoder_only:                                   # deterministic
+        assert {k: v for k, v in searched[kind].items() if not k.startswith("_")} == \
+            {k: v for k, v in again[kind].items() if not k.startswith("_")}
+        np.testing.assert_array_equal(searched[kind]["_inferred"][0], again[kind]["_inferred"][0])
 
 
 def test_noise_sensitivity_errors(models):

@@ -39,3 +39,21 @@ def test_quick_run_writes_table_json_and_figures(tmp_path, capsys):
         assert 0 <= row["lqr_success"] <= 1 and row["lqr_mean"] >= 0 and row["pred_10"] > 0
     for name in ("moving_block_latents.png", "moving_block_control.png"):
         assert (tmp_path / name).stat().st_size > 1000
+
+
+def test_quick_latent_analysis(tmp_path, capsys):
+    assert main(["reproduce", "latent-analysis", "--quick", "--no-progress", "--out", str(tmp_path),
+                 "--json", str(tmp_path / "latent.json")]) == 0
+    printed = capsys.readouterr().out
+    for heading in ("Latent topology", "Table 5", "Table 4"):
+        assert heading in printed
+    numbers = json.loads((tmp_path / "latent.json").read_text())
+    assert len(numbers["noise"]["vad"]["latent"]) == 7 and "_z_gth" not in numbers["noise"]["vad"]
+    assert numbers["embedding"]["batch_sizes"] == [1, 10, 100]
+    assert (tmp_path / "latent_inference.png").stat().st_size > 1000
+
+
+def test_public_drops_private_keys():
+    from tvad_mini.reproduce import public
+    import numpy as np
+    assert public({"a": 1, "_b": 2, "c": {"_d": 3, "e": [np.float64(1.5)]}}) == {"a": 1, "c": {"e": [1.5]}}

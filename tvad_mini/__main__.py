@@ -54,8 +54,9 @@ def build_parser() -> argparse.ArgumentParser:
     fig = commands.add_parser("figures", help="write the README's figures (computed, not drawn by hand)")
     fig.add_argument("--out", default=course.ROOT / "docs", help="folder for the PNG files")
     fig.set_defaults(run=figures)
-    rep = commands.add_parser("reproduce", help="measure a table of the paper on our simulations (moving-block: Table 1)")
-    rep.add_argument("task", choices=["moving-block"], help="moving-block: Table 1 with LQR and MPC rows")
+    rep = commands.add_parser("reproduce", help="measure the paper's tables on our simulations (Tables 1, 4, 5)")
+    rep.add_argument("task", choices=["moving-block", "latent-analysis"],
+                     help="moving-block: Table 1 with LQR and MPC rows; latent-analysis: Fig. B.4, Tables 4 and 5")
     rep.add_argument("--quick", action="store_true", help="quarter-length training, 30 trials: a smoke run, not the reference numbers")
     rep.add_argument("--out", default=None, help="folder for the figures")
     rep.add_argument("--json", default=None, help="file for the numbers as JSON")

@@ -222,7 +222,8 @@ def noise_sensitivity(models: dict, levels=NOISE_LEVELS, n_entries: int = 500, s
       "state":  mean over entries of sum over pixels of (psi(z*) - x_gth)^2, psi(z*) the
                 decoded probabilities;
       "exact":  fraction whose psi(z*) > 0.5 equals x_gth in every pixel.
-    "state_at_gth", "exact_at_gth": the same two for psi(z_gth) itself, without search.
+    "state_at_gth", "exact_at_gth": the same two for psi(z_gth) itself, without search;
+    "_z_gth" (n_entries, n_z) and "_inferred" (one (n_entries, n_z) array per level) for plots.
     steps and lr default to the search's (inference.SEARCH_DEFAULTS).
     Returns {"levels": [...], kind: {"latent": [...], "state": [...], "exact": [...],
     "state_at_gth": float, "exact_at_gth": float}, "seconds": float}.
@@ -248,7 +249,7 @@ def noise_sensitivity(models: dict, levels=NOISE_LEVELS, n_entries: int = 500, s
         with torch.no_grad():
             decoded = model.decode(z_gth)
         scores = {"latent": [], "state": [], "exact": [], "state_at_gth": pixel_error(decoded, obs),
-                  "exact_at_gth": exact_fraction(model, z_gth, obs)}
+                  "exact_at_gth": exact_fraction(model, z_gth, obs), "_z_gth": z_gth.numpy(), "_inferred": []}
         for level in levels:
             z = refine(model, (z_gth + level * std * eps)[:, None], obs, steps, lr)[:, 0]
             with torch.no_grad():
@@ -256,6 +257,7 @@ def noise_sensitivity(models: dict, levels=NOISE_LEVELS, n_entries: int = 500, s
             scores["latent"].append(float(((z - z_gth) / std).square().sum(1).mean()))
             scores["state"].append(pixel_error(decoded, obs))
             scores["exact"].append(exact_fraction(model, z, obs))
+            scores["_inferred"].append(z.numpy())
         result[kind] = scores
     result["seconds"] = time.perf_counter() - start
     return result

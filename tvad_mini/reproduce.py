@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from . import aliasing, viz
-from .analysis import training_latents
+from .analysis import (embedding_cost, latent_topology, noise_sensitivity, table4_markdown, table5_markdown,
+                       topology_markdown, training_latents)
 from .closed_loop import closed_loop, control_trials
 from .control import LQR, MPC
 from .envs import make_env
@@ -103,22 +104,80 @@ def moving_block_figures(results: dict, out: Path) -> list[Path]:
     return paths
 
 
+def latent_analysis(quick: bool = False, progress: bool = True) -> dict:
+    """Fig. B.4 topology scores, Table 5 (noise sensitivity, AD vs VAD) and Table 4 (embedding
+    cost, encoder vs decoder-only) on the moving-block models."""
+    start = time.perf_counter()
+    models = moving_block_models(quick, progress)
+    train_data, test = recipe_data("moving_block")
+    decoder_only = {kind: models[kind] for kind in ("ad", "vad")}
+    observations = test.obs.reshape(-1, *models["ae"].obs_shape)
+    return {"task": "latent-analysis", "quick": quick,
+            "topology": latent_topology(models, train_data, n_points=500 if quick else 1500),
+            "noise": noise_sensitivity(decoder_only, n_entries=100 if quick else 500),
+            "embedding": embedding_cost({"ae": models["ae"], **decoder_only}, observations,
+                                        batch_sizes=(1, 10, 100) if quick else (1, 10, 100, 1000, 10000)),
+            "seconds": time.perf_counter() - start, "_models": models, "_train": train_data}
+
+
+def latent_markdown(results: dict) -> str:
+    return "\n\n".join(["## Latent topology (Fig. B.4)", topology_markdown(results["topology"]),
+                         "## Table 5: noise sensitivity", table5_markdown(results["noise"]),
+                         "## Table 4: embedding cost", table4_markdown(results["embedding"])])
+
+
+def latent_figures(results: dict, out: Path) -> list[Path]:
+    """Fig. B.4: for AD and VAD, the codebook coloured by state, the expected latents and the
+    latents inferred from starts with 0.1 noise."""
+    import matplotlib.pyplot as plt
+    env, noise = make_env("moving_block"), results["noise"]
+    states = results["_train"].states.reshape(-1, 2)
+    level = noise["levels"].index(0.1) if 0.1 in noise["levels"] else len(noise["levels"]) // 2
+    fig, axes = plt.subplots(2, 3, figsize=(11, 7))
+    for row, kind in zip(axes, ("ad", "vad")):
+        model = results["_models"][kind]
+        codebook = model.codebook.mean.detach().numpy()
+        viz.plot_latent_space(codebook, states, env, ax=row[0], title=f"{NAMES[kind]} codebook")
+        row[1].scatter(*noise[kind]["_z_gth"].T, s=5, c="k")
+        row[1].set(title="expected latents", xlim=row[0].get_xlim(), ylim=row[0].get_ylim())
+        row[2].scatter(*noise[kind]["_inferred"][level].T, s=5, c="tab:red")
+        row[2].set(title=f"inferred, noise {noise['levels'][level]}", xlim=row[0].get_xlim(), ylim=row[0].get_ylim())
+    fig.tight_layout()
+    path = out / "latent_inference.png"
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return [path]
+
+
+def public(value):
+    """`value` without the keys that start with "_" (models, arrays for plots), for JSON."""
+    if isinstance(value, dict):
+        return {str(k): public(v) for k, v in value.items() if not str(k).startswith("_")}
+    if isinstance(value, (list, tuple)):
+        return [public(v) for v in value]
+    return value.item() if isinstance(value, np.generic) else value
+
+
+TASKS = {"moving-block": (moving_block, table1_markdown, moving_block_figures),
+         "latent-analysis": (latent_analysis, latent_markdown, latent_figures)}
+
+
 def run(task: str, quick: bool, out, json_path, progress: bool = True) -> dict:
-    """Run a task, print its table, write figures to `out` and the numbers to `json_path`."""
-    if task != "moving-block":
-        raise ValueError(f"unknown task {task!r}; expected 'moving-block'")
-    results = moving_block(quick=quick, progress=progress)
-    print(table1_markdown(results))
+    """Run a task, print its tables, write figures to `out` and the numbers to `json_path`."""
+    if task not in TASKS:
+        raise ValueError(f"unknown task {task!r}; expected one of {sorted(TASKS)}")
+    measure, markdown, figures = TASKS[task]
+    results = measure(quick=quick, progress=progress)
+    print(markdown(results))
     if out is not None:
         import matplotlib
         matplotlib.use("Agg")
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
-        for path in moving_block_figures(results, out):
+        for path in figures(results, out):
             print(f"wrote {path}")
     if json_path is not None:
-        public = {k: v for k, v in results.items() if not k.startswith("_")}
-        Path(json_path).write_text(json.dumps(public, indent=2))
+        Path(json_path).write_text(json.dumps(public(results), indent=2))
         print(f"wrote {json_path}")
     print(f"took {results['seconds']:.0f} s")
     return results
