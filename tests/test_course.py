@@ -270,3 +270,46 @@ def test_nearest_entries_check():
         checks.check_nearest_entries(lambda tr, obs, n: nearest(tr, obs, 1).repeat(1, n))
     with pytest.raises(checks.CheckFailed, match="shape"):
         checks.check_nearest_entries(lambda tr, obs, n: nearest(tr, obs, n).T)
+
+
+# ---------------------------------------------------------------- problem set 05 checks
+
+def test_noise_start_check():
+    assert checks.check_noise_start(lambda c, z, level, eps: z + level * c.std(0) * eps) == 3
+    with pytest.raises(checks.CheckFailed, match="dispersion"):                   # one scale for all dimensions
+        checks.check_noise_start(lambda c, z, level, eps: z + level * c.std() * eps)
+    with pytest.raises(checks.CheckFailed, match="noise_start"):                  # noise not scaled at all
+        checks.check_noise_start(lambda c, z, level, eps: z + level * eps)
+
+
+def test_neighbour_preservation_check():
+    from tvad_mini.analysis import neighbour_preservation
+    assert checks.check_neighbour_preservation(lambda s, z, k: neighbour_preservation(s, z, k, n_points=None)) == 4
+    with pytest.raises(checks.CheckFailed, match="k nearest OTHER points"):       # counts each point as its own neighbour
+        def with_self(s, z, k):
+            knn = lambda x: np.argsort(np.linalg.norm(x[:, None] - x[None], axis=-1), axis=1)[:, :k]  # noqa: E731
+            return float(np.mean([len(set(a) & set(b)) for a, b in zip(knn(s), knn(z))]) / k)
+        checks.check_neighbour_preservation(with_self)
+
+
+def test_median_time_check():
+    from tvad_mini.analysis import median_time
+    assert checks.check_median_time(lambda fn, r, clock: median_time(fn, r, clock=clock)[0]) == 3
+
+    def no_warm_up(fn, repeats, clock):
+        times = []
+        for _ in range(repeats):
+            start = clock(); fn(); times.append(clock() - start)  # noqa: E702
+        return float(np.median(times))
+
+    def mean_not_median(fn, repeats, clock):
+        fn()
+        start = clock()
+        for _ in range(repeats):
+            fn()
+        return (clock() - start) / repeats
+
+    with pytest.raises(checks.CheckFailed, match="warm-up"):
+        checks.check_median_time(no_warm_up)
+    with pytest.raises(checks.CheckFailed, match="median_time"):
+        checks.check_median_time(mean_not_median)

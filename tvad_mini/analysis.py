@@ -288,15 +288,15 @@ def table5_markdown(result: dict, kinds=("ad", "vad")) -> str:
     return "\n".join(rows)
 
 
-def median_time(fn, repeats: int, warm_up: bool = True) -> tuple[float, object]:
+def median_time(fn, repeats: int, warm_up: bool = True, clock=time.perf_counter) -> tuple[float, object]:
     """Median seconds of `repeats` calls of fn() (after one untimed warm-up call if warm_up),
-    and fn()'s last value."""
+    and fn()'s last value. `clock()` returns seconds."""
     value = fn() if warm_up else None
     times = []
     for _ in range(repeats):
-        begin = time.perf_counter()
+        begin = clock()
         value = fn()
-        times.append(time.perf_counter() - begin)
+        times.append(clock() - begin)
     return float(np.median(times)), value
 
 
