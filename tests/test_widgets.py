@@ -63,3 +63,18 @@ def test_tracking_explorer_callbacks():
     box = widgets.tracking_explorer(env, model, data, index=1)
     box.children[0].value = 2
     plt.close("all")
+
+
+def test_noise_explorer_callbacks():
+    env = tv.make_env("moving_block")
+    data = tv.collect(env, 20, 6, seed=0)
+    models = {}
+    for kind in ("ad", "vad"):
+        models[kind] = tv.make_model(kind, env, hidden=32)
+        tv.train(models[kind], data, seed=0, progress=False, steps=10)
+    fig, result = widgets.show_noise_inference(models, 0.05, n_entries=20)
+    assert len(fig.axes) == 2 and result["vad"]["_inferred"][0].shape == (20, 2)
+    plt.close(fig)
+    box = widgets.noise_explorer(models)
+    box.children[0].value = 0.5
+    plt.close("all")

@@ -177,3 +177,37 @@ def tracking_explorer(env: MovingBlock, model, data, index: int = 0) -> W.Widget
     t.observe(redraw, "value")
     redraw()
     return W.VBox([t, out])
+
+
+def show_noise_inference(models: dict, level: float, n_entries: int = 300, seed: int = 0):
+    """For each decoder-only model: codebook latents z_gth (black) and the latents the search
+    infers from z_gth + level * dispersion noise (red). Returns (figure, noise_sensitivity result)."""
+    from .analysis import noise_sensitivity
+    result = noise_sensitivity(models, levels=[level], n_entries=n_entries, seed=seed)
+    fig, axes = plt.subplots(1, len(models), figsize=(4.2 * len(models), 3.6), squeeze=False)
+    for ax, kind in zip(axes[0], models):
+        scores = result[kind]
+        ax.scatter(*scores["_z_gth"].T, s=6, c="k", label="true")
+        ax.scatter(*scores["_inferred"][0].T, s=6, c="tab:red", alpha=0.6, label="inferred")
+        ax.set(title=f"{kind.upper()}: latent error {scores['latent'][0]:.3f}", xlabel="$z_1$", ylabel="$z_2$")
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig, result
+
+
+def noise_explorer(models: dict) -> W.Widget:
+    """A noise-level slider showing inferred against true latents of AD and VAD."""
+    level = W.SelectionSlider(options=[0.001, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5], value=0.1, description="noise",
+                              continuous_update=False)
+    out = W.Output()
+
+    def redraw(_=None):
+        with out:
+            out.clear_output(wait=True)
+            fig, _ = show_noise_inference(models, level.value)
+            display(fig)
+            plt.close(fig)
+
+    level.observe(redraw, "value")
+    redraw()
+    return W.VBox([level, out])
