@@ -1,6 +1,7 @@
 """Benchmark: training time of each reference recipe, and embedding latency.
 
-Run `python benchmarks/bench_models.py`. Targets on 2 CPU cores: each model trains in
+Run `python benchmarks/bench_models.py`. Also prints, for AD/VAD, the fraction of codebook
+entries that decode exactly to their training observation. Targets on 2 CPU cores: each model trains in
 < 30 s; embedding one observation with 64 candidates takes <= 40 ms. The ratio to one
 encoder forward pass (AE) is measured in the same run.
 """
@@ -27,6 +28,16 @@ def best_time(fn, repeats: int = 20) -> float:
     return sorted(times)[repeats // 2]
 
 
+@torch.no_grad()
+def codebook_note(model) -> str:
+    """For AD/VAD: the fraction of codebook entries whose decoded mean, thresholded at 0.5,
+    equals its training observation in every pixel."""
+    if not model.decoder_only:
+        return ""
+    exact = ((model.decode(model.codebook.mean) > 0.5) == (model.train_obs > 0.5)).flatten(1).all(1)
+    return f", codebook entries decoded exactly: {exact.float().mean():.3f}"
+
+
 def main() -> None:
     print(f"torch threads: {use_fastest_threads()}")
     env = tv.make_env("moving_block")
@@ -37,7 +48,7 @@ def main() -> None:
         models[kind] = make_model(kind, env, **spec["config"])
         start = time.perf_counter()
         train(models[kind], train_data, seed=spec["seed"], progress=False, **spec["train"])
-        print(f"train {kind:>3}: {time.perf_counter() - start:6.1f} s (target < 30 s)")
+        print(f"train {kind:>3}: {time.perf_counter() - start:6.1f} s (target < 30 s)" + codebook_note(models[kind]))
     obs = torch.as_tensor(train_data.obs[:1, 0])
     with torch.no_grad():
         encoder = best_time(lambda: models["ae"].embed(obs), repeats=200)

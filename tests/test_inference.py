@@ -93,3 +93,43 @@ def test_prediction_errors_and_table(ad, env, data):
     table = error_table(results).splitlines()
     assert table[0].startswith("| Method | Reconstruction Error | Prediction Error 1 step")
     assert table[2].startswith("| AE |") and table[3].startswith("| AD |") and len(table) == 4
+
+
+def test_initial_candidates_spread_over_matching_entries(ad):
+    from tvad_mini.inference import matching_entries, spread_entries
+    obs = ad.train_obs[:3]
+    match = matching_entries(ad, obs)
+    assert match[torch.arange(3), torch.arange(3)].all()            # each entry matches its own obs
+    assert torch.equal(match, (ad.train_obs.flatten(1)[None] == obs.flatten(1)[:, None]).all(-1))
+    gen = torch.Generator().manual_seed(0)
+    picks = spread_entries(ad.codebook.mean.detach(), match, 4, gen)
+    assert picks.shape == (3, 4) and match.gather(1, picks).all()   # only matching entries are picked
+    n_match = int(match[0].sum())
+    if n_match >= 2:
+        assert len(set(picks[0, :min(4, n_match)].tolist())) == min(4, n_match)   # distinct while possible
+
+
+def test_tracker_options_and_resampling(ad, data):
+    obs, actions = data.obs[:3], data.actions[:3]
+    for options in [{"selection": "predicted"}, {"resample": 0.25, "update_steps": 2}]:
+        tracker = LatentTracker(ad, n_candidates=8, seed=1, steps=3, **options)
+        tracker.reset(obs[:, 0])
+        z = tracker.update(actions[:, 0], obs[:, 1])
+        assert z.shape == (3, 2) and tracker.candidates.shape == (3, 8, 2) and torch.isfinite(tracker.losses).all()
+    with pytest.raises(ValueError, match="selection"):
+        LatentTracker(ad, selection="best")
+    with pytest.raises(ValueError, match="unknown search option"):
+        LatentTracker(ad, update_step=3)
+
+
+def test_tracking_hits_on_aliased_starts(ad, env, data):
+    from tvad_mini.evaluate import aliased_start, tracking_accuracy, tracking_hits
+    start = aliased_start(env, data)
+    world = env.observe(env.all_states())
+    expected = tv.aliasing.aliased_mask(world)[data.states[:, 0, 0] * 9 + data.states[:, 0, 1]]
+    assert np.array_equal(start, expected)
+    hit, index = tracking_hits(ad, data, n_actions=2, n_candidates=8, steps=3)
+    assert np.array_equal(index, np.flatnonzero(start)) and hit.dtype == bool and hit.shape == index.shape
+    assert tracking_accuracy(ad, data, n_actions=2, n_candidates=8, steps=3) == hit.mean()
+    with pytest.raises(ValueError, match="n_actions"):
+        tracking_hits(ad, data, n_actions=data.horizon)

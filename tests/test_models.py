@@ -2,12 +2,12 @@
 import numpy as np
 import pytest
 import torch
-from torch.distributions import MultivariateNormal, kl_divergence
+from torch.distributions import Independent, MultivariateNormal, Normal, kl_divergence
 
 import tvad_mini as tv
 from tvad_mini.models import load_model, make_model
 from tvad_mini.models.decoder import Decoder
-from tvad_mini.models.loss import diag_gaussian, standard_normal_kl
+from tvad_mini.models.loss import diag_gaussian, loss_terms, propagated_diag_kl, standard_normal_kl
 from tvad_mini.train import train
 
 KINDS = ["ae", "e2c", "ad", "vad"]
@@ -96,6 +96,43 @@ def test_kl_terms_match_hand_example():
     assert kl_divergence(q, p).item() == pytest.approx(by_hand, rel=1e-5)
 
 
+def test_closed_form_kls_match_torch_distributions():
+    gen = torch.Generator().manual_seed(0)
+    A, B = torch.randn(2, 2, generator=gen) + 2 * torch.eye(2), torch.randn(2, 2, generator=gen)
+    mean, mean_q, u = (torch.randn(7, 2, generator=gen) for _ in range(3))
+    log_var, log_var_q = (torch.rand(7, 2, generator=gen) * 4 - 4 for _ in range(2))
+    q = Independent(Normal(mean, torch.exp(0.5 * log_var)), 1)
+    prior = Independent(Normal(torch.zeros(7, 2), torch.ones(7, 2)), 1)
+    assert torch.allclose(standard_normal_kl(mean, log_var), kl_divergence(q, prior), atol=1e-5)
+    q_hat = MultivariateNormal(mean @ A.T + u @ B.T, A @ torch.diag_embed(log_var.exp()) @ A.T)
+    reference = kl_divergence(q_hat, diag_gaussian(mean_q, log_var_q))
+    assert torch.allclose(propagated_diag_kl(A, q_hat.mean, log_var, mean_q, log_var_q), reference, rtol=1e-4, atol=1e-4)
+
+
+def test_vad_loss_terms_match_torch_distributions(env, data):
+    """The fast VAD loss: cons and reg equal the torch.distributions KLs, and the k-step
+    samples A^j (mu + std eps) + ... have the mean and covariance of q_hat_{t+j}."""
+    model = make_model("vad", env, hidden=16, init_log_var=-1.0)
+    train(model, data, progress=False, steps=1)
+    with torch.no_grad():
+        model.dynamics.A.copy_(torch.tensor([[1.1, 0.3], [-0.2, 0.9]]))
+    obs, actions = torch.as_tensor(data.obs[:, :4]).float(), torch.as_tensor(data.actions[:, :3]).float()
+    index = torch.arange(6)[:, None] * 6 + torch.arange(4)
+    terms = loss_terms(model, obs, actions, index)
+    mean, log_var = model.codebook(index[:, :2])
+    q, q_next = diag_gaussian(mean[:, 0], log_var[:, 0]), diag_gaussian(mean[:, 1], log_var[:, 1])
+    q_hat = model.dynamics.gaussian(mean[:, 0], q.covariance_matrix, actions[:, 0])
+    prior = MultivariateNormal(torch.zeros(2), torch.eye(2))
+    assert terms["cons"].item() == pytest.approx(kl_divergence(q_hat, q_next).mean().item(), rel=1e-4)
+    assert terms["reg"].item() == pytest.approx((kl_divergence(q, prior) + kl_divergence(q_next, prior)).mean().item(), rel=1e-4)
+    # the sampler's square root A^3 diag(std) reproduces the covariance of q_hat_{t+3}
+    mu, cov = mean[:, 0], q.covariance_matrix
+    for j in range(3):
+        mu, cov = model.dynamics.propagate(mu, cov, actions[:, j])
+    root = torch.linalg.matrix_power(model.A, 3) @ torch.diag_embed(torch.exp(0.5 * log_var[:, 0]))
+    assert torch.allclose(root @ root.transpose(-1, -2), cov, atol=1e-5)
+
+
 @pytest.mark.parametrize("kind", KINDS)
 def test_save_load_round_trip(kind, trained, tmp_path, env):
     model = trained[kind]
@@ -104,11 +141,19 @@ def test_save_load_round_trip(kind, trained, tmp_path, env):
     assert loaded.kind == kind and loaded.config == model.config and loaded.env_name == "moving_block"
     for (name, p), q in zip(model.state_dict().items(), loaded.state_dict().values()):
         assert torch.equal(p, q), name
+    assert loaded.history == model.history and len(loaded.history["loss"]) == 3
     z = torch.tensor([[0.1, -0.2]])
     assert torch.equal(model.decode(z), loaded.decode(z))
     if model.decoder_only:
         assert torch.equal(loaded.train_obs, model.train_obs)
         assert len(loaded.codebook) == 6 * 6
+
+
+def test_untrained_model_has_empty_history(env, tmp_path):
+    model = make_model("ad", env, hidden=16)
+    assert model.history == {}
+    model.save(tmp_path / "untrained.pt")
+    assert load_model(tmp_path / "untrained.pt").history == {}
 
 
 def test_load_rejects_corrupt_and_foreign_files(tmp_path, trained):

@@ -27,6 +27,7 @@ def test_same_seed_same_weights(kind, env, data):
         history = train(model, data, seed=5, progress=False, steps=4, batch_size=16, rollout_steps=2)
         weights.append(model.state_dict())
     assert set(history) == {"loss", "rec", "pred", "cons", "reg"} and all(len(v) == 4 for v in history.values())
+    assert model.history == history and all(isinstance(v, float) for v in history["loss"])
     for name in weights[0]:
         assert torch.equal(weights[0][name], weights[1][name]), name
 

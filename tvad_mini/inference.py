@@ -3,9 +3,10 @@
 Decoder-only models (AD, VAD) have no encoder: the latent of an observation x is found by
 gradient descent on L_state(psi(z), x) (BCE, decoder frozen) from K candidates per
 observation at once, a (B, K, n_z) tensor, started from uniform samples over the
-codebook's range and from the top-n codebook entries whose training observations are
-closest to x, plus Gaussian noise. `LatentTracker` keeps the K candidates over a
-trajectory and picks the one whose rolled-back trajectory explains every observation seen.
+codebook's range and from n_top codebook entries spread over all training states whose
+observation matches x, plus Gaussian noise. `LatentTracker` keeps the K candidates over a
+trajectory like a particle filter: each candidate is scored by how well its predictions
+explained every observation seen, and the best one is returned.
 """
 from __future__ import annotations
 
@@ -34,17 +35,39 @@ def codebook_stats(model: LatentModel) -> tuple[torch.Tensor, torch.Tensor, torc
     return z.min(0).values, z.max(0).values, z.std(0)
 
 
+def matching_entries(model: LatentModel, obs: torch.Tensor) -> torch.Tensor:
+    """(B, C) bool: the codebook entries whose training observation is nearest to each obs
+    (identical to it where one is); all training states that could have produced it."""
+    dist = torch.cdist(obs.flatten(1), model.train_obs.flatten(1))                    # (B, C)
+    return dist <= dist.min(dim=1, keepdim=True).values + 1e-6
+
+
+def spread_entries(latents: torch.Tensor, allowed: torch.Tensor, n: int, gen: torch.Generator) -> torch.Tensor:
+    """Farthest-point sampling: per row, n allowed entries spread over their latents.
+
+    latents (C, n_z), allowed (B, C) bool -> indices (B, n). The first pick is random; each
+    next one is the allowed entry farthest from those picked (repeats once all coincide).
+    Batched over rows; the loop runs over the n picks.
+    """
+    score = torch.where(allowed, torch.rand(allowed.shape, generator=gen), -1.0)
+    picks = [score.argmax(dim=1)]
+    far = torch.where(allowed, torch.inf, -1.0)
+    for _ in range(n - 1):
+        step = (latents[picks[-1]][:, None] - latents).norm(dim=-1)                   # (B, C)
+        far = torch.where(allowed, torch.minimum(far, step), -1.0)
+        picks.append(far.argmax(dim=1))
+    return torch.stack(picks, dim=1)
+
+
 def initial_candidates(model: LatentModel, obs: torch.Tensor, n_candidates: int, n_top: int,
                        noise: float, gen: torch.Generator) -> torch.Tensor:
-    """obs (B, *obs_shape) -> starting candidates (B, K, n_z): the n_top codebook entries
-    with the closest training observations (ties broken at random) plus noise * std
-    Gaussian noise, then K - n_top uniform samples over the codebook's bounding box."""
+    """obs (B, *obs_shape) -> starting candidates (B, K, n_z): n_top codebook latents spread
+    (farthest-point) over the entries whose training observation matches obs, plus
+    noise * std Gaussian noise, then K - n_top uniform samples over the codebook's box."""
     low, high, std = codebook_stats(model)
     n_top = min(n_top, n_candidates, len(model.codebook))
-    flat_obs, flat_train = obs.flatten(1), model.train_obs.flatten(1)
-    dist = torch.cdist(flat_obs, flat_train) + 1e-6 * torch.rand(len(obs), len(flat_train), generator=gen)
-    nearest = dist.topk(n_top, dim=1, largest=False).indices                            # (B, n_top)
-    top = model.codebook.mean.detach()[nearest]
+    latents = model.codebook.mean.detach()
+    top = latents[spread_entries(latents, matching_entries(model, obs), n_top, gen)]     # (B, n_top, n_z)
     top = top + noise * std * torch.randn(top.shape, generator=gen)
     uniform = low + (high - low) * torch.rand(len(obs), n_candidates - n_top, model.latent_dim, generator=gen)
     return torch.cat([top, uniform], dim=1)
@@ -90,20 +113,33 @@ def pick(z: torch.Tensor, losses: torch.Tensor) -> torch.Tensor:
     return z[torch.arange(len(z)), losses.argmin(dim=1)]
 
 
-class LatentTracker:
-    """Track B trajectories at once with K latent candidates each.
+TRACKER_DEFAULTS = {"process_noise": 0.05, "update_steps": 40, "update_lr": 0.1, "resample": 0.0,
+                    "selection": "window"}
 
-    reset(obs) starts the candidates; update(action, obs) propagates them with (A, B) plus
-    Gaussian noise (process_noise * codebook std), refines them against the new observation
-    and returns, per trajectory, the candidate whose trajectory rolled back through the
-    actions best explains all observations seen so far (summed BCE). For AE/E2C the latent
-    is simply the encoder's (K = 1). `candidates` (B, K, n_z) is the current set.
+
+class LatentTracker:
+    """Track B trajectories at once with K latent candidates each (a particle filter).
+
+    reset(obs) starts the candidates by inference search and scores each by its BCE.
+    update(action, obs) propagates them with (A, B) plus Gaussian noise (process_noise *
+    codebook std), refines them against the new observation (update_steps Adam steps at
+    update_lr) and returns, per trajectory, the candidate of lowest score. The score is,
+    for selection="window" (default), the summed BCE of the refined candidate's trajectory
+    rolled back through A^-1 against every observation seen; for selection="predicted", the
+    summed BCE of each *propagated* (not yet refined) candidate's decoding against each new
+    observation. With resample > 0 that
+    fraction of worst candidates is then replaced by noisy copies of the best ones (and
+    their scores). For AE/E2C the latent is simply the
+    encoder's (K = 1). `candidates` (B, K, n_z) is the current set, `losses` (B, K) the scores.
     """
 
-    def __init__(self, model: LatentModel, n_candidates: int = 64, seed: int = 0, process_noise: float = 0.05,
-                 **search):
-        self.model, self.process_noise = model, float(process_noise)
-        self.search = search_config({**search, "n_candidates": int(n_candidates), "seed": int(seed)})
+    def __init__(self, model: LatentModel, n_candidates: int = 64, seed: int = 0, **options):
+        tracker = {key: options.pop(key) for key in list(options) if key in TRACKER_DEFAULTS}
+        if tracker.get("selection", "window") not in ("predicted", "window"):
+            raise ValueError(f"selection must be 'predicted' or 'window', got {tracker['selection']!r}")
+        self.model, self.options = model, {**TRACKER_DEFAULTS, **tracker}
+        self.process_noise = float(self.options["process_noise"])
+        self.search = search_config({**options, "n_candidates": int(n_candidates), "seed": int(seed)})
         self.gen = torch.Generator().manual_seed(int(seed) + 1)
         self.candidates: torch.Tensor | None = None
         self.losses: torch.Tensor | None = None
@@ -132,14 +168,33 @@ class LatentTracker:
         if not self.model.decoder_only:
             return self.encode(obs)
         use_fastest_threads()
+        opt = self.options
         with torch.no_grad():
             _, _, std = codebook_stats(self.model)
             z = self.model.dynamics(self.candidates, action[:, None])
             z = z + self.process_noise * std * torch.randn(z.shape, generator=self.gen)
-        self.candidates = refine(self.model, z, obs, int(self.search["steps"]), self.search["lr"])
+            predicted = candidate_losses(self.model, z, obs)
+        self.candidates = refine(self.model, z, obs, int(opt["update_steps"]), opt["update_lr"])
         with torch.no_grad():
-            self.losses = self.window_losses(self.candidates)
-        return pick(self.candidates, self.losses)
+            self.losses = self.losses + predicted if opt["selection"] == "predicted" \
+                else self.window_losses(self.candidates)
+            best = pick(self.candidates, self.losses)
+            if opt["resample"] > 0:
+                self.resample(float(opt["resample"]), std)
+        return best
+
+    def resample(self, fraction: float, std: torch.Tensor) -> None:
+        """Replace the worst `fraction` of each row's candidates by noisy copies of its best."""
+        k = self.candidates.shape[1]
+        n = int(fraction * k)
+        if n == 0:
+            return
+        order = self.losses.argsort(dim=1)
+        best, worst = order[:, :n], order[:, k - n:]
+        rows = torch.arange(len(order))[:, None]
+        copies = self.candidates[rows, best]
+        self.candidates[rows, worst] = copies + self.process_noise * std * torch.randn(copies.shape, generator=self.gen)
+        self.losses[rows, worst] = self.losses[rows, best]
 
     def window_losses(self, z: torch.Tensor) -> torch.Tensor:
         """Summed BCE of each candidate's rolled-back trajectory against every observation

@@ -28,8 +28,14 @@ RECIPES = {
             "e2c": {"config": {}, "train": ENCODER_TRAINING},
             "ad": {"config": {}, "train": {"steps": 2000, "lr": 3e-3, "codebook_lr": 0.05, "w_cons": 10.0,
                                            "rollout_steps": 4, "batch_size": 512}},
-            "vad": {"config": {}, "train": {"steps": 1400, "lr": 3e-3, "codebook_lr": 0.05, "w_cons": 10.0,
-                                            "rollout_steps": 4, "batch_size": 512}},
+            # measured (codebook entries decoded exactly / aliased-start tracking accuracy):
+            # init_log_var -4, 1400 steps, w_cons 10: 0.43 / ~0.60; init_log_var -2: 0.68 / 0.62;
+            # -1: 0.73 / 0.63; -1 with 2000 steps, w_cons 3 and w_rec 3: 0.84 / 0.67. A wider
+            # posterior and a reconstruction weight above the consistency weight fit the decoder
+            # best; w_cons 30 or rollouts of 8 steps were worse.
+            "vad": {"config": {"init_log_var": -1.0},
+                    "train": {"steps": 2000, "lr": 1e-2, "codebook_lr": 0.1, "w_rec": 3.0, "w_cons": 3.0,
+                              "rollout_steps": 4, "batch_size": 512}},
         },
         "seed": 0,
     },

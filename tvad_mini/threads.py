@@ -1,7 +1,11 @@
 """Pick torch's thread count by measurement: tiny models often run far faster on 1 thread.
 
 `use_fastest_threads()` times a few forward/backward passes of a small decoder-sized MLP
-at 1 thread and at torch's default, once per process, and keeps the faster setting.
+at 1 thread and at torch's default, once per process, and keeps the faster setting. It also
+flushes denormal floats to zero (torch.set_flush_denormal): as training converges, tiny
+gradients and Adam moments become denormal and each CPU op on them gets slow; measured on
+2 cores, an AD training step went from 8 ms to 16-18 ms after 400 steps without it, and
+stayed at 8 ms with it (values below ~1e-38 become 0, nothing else changes).
 """
 from __future__ import annotations
 
@@ -39,7 +43,12 @@ def fastest_num_threads() -> int:
 
 
 def use_fastest_threads() -> int:
-    """Set torch to the measured fastest thread count; returns it."""
+    """Flush denormals, then set torch to the measured fastest thread count; returns the count.
+
+    The flush flag is per CPU thread and torch's worker threads copy it when they start, so
+    it is set before the measurement starts them (torch ops run earlier in the process may
+    have started workers without it)."""
+    torch.set_flush_denormal(True)
     n = fastest_num_threads()
     torch.set_num_threads(n)
     return n

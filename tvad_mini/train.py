@@ -79,7 +79,8 @@ def train(model: LatentModel, data: Trajectories, seed: int = 0, progress: bool 
     """Fit `model` to `data` (N trajectories of T steps) in place.
 
     overrides: any TRAIN_DEFAULTS key. The same model, data and seed give identical weights.
-    Returns the history {"loss", "rec", "pred", "cons", "reg": list of floats, one per step}.
+    Returns the history {"loss", "rec", "pred", "cons", "reg": list of floats, one per step},
+    also kept as `model.history` (saved with the model).
     """
     cfg = training_config(overrides)
     k = int(cfg["rollout_steps"])
@@ -117,6 +118,7 @@ def train(model: LatentModel, data: Trajectories, seed: int = 0, progress: bool 
             for name in TERMS:
                 history[name].append(terms[name].item())
     model.eval()
+    model.history = history
     return history
 
 

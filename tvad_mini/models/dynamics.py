@@ -32,7 +32,7 @@ class LinearDynamics(nn.Module):
         """q_hat_{t+1} = N(A mean + B u, A cov A^T) as a batched MultivariateNormal."""
         mean, cov = self.propagate(mean, cov, u)
         eye = torch.eye(cov.shape[-1], dtype=cov.dtype)
-        return MultivariateNormal(mean, covariance_matrix=cov + COV_JITTER * eye)
+        return MultivariateNormal(mean, covariance_matrix=cov + COV_JITTER * eye, validate_args=False)
 
     def rollback(self, z: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         """The latent one step earlier: z_t = A^{-1} (z_{t+1} - B u_t); (..., n_z), (..., n_u)."""

@@ -37,6 +37,7 @@ class LatentModel(nn.Module):
         self.latent_dim = int(config["latent_dim"])
         self.decoder = Decoder(self.latent_dim, self.obs_shape, config["hidden"], config["layers"])
         self.dynamics = LinearDynamics(self.latent_dim, self.action_dim)
+        self.history: dict[str, list[float]] = {}   # training curves, set by tvad_mini.train.train
 
     @property
     def A(self) -> torch.Tensor:
@@ -71,7 +72,7 @@ class LatentModel(nn.Module):
         raise NotImplementedError
 
     def save(self, path) -> None:
-        """Write kind, config, env name and weights (codebook and training obs included)."""
+        """Write kind, config, env name, weights (codebook and training obs included) and history."""
         from .storage import save_model
         save_model(self, path)
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import torch
 import torch.nn.functional as F
-from torch.distributions import Independent, MultivariateNormal, Normal, kl_divergence
+from torch.distributions import MultivariateNormal
 
 TERMS = ("rec", "pred", "cons", "reg")
 
@@ -23,14 +23,27 @@ def bce(logits: torch.Tensor, target: torch.Tensor, obs_ndim: int) -> torch.Tens
 
 def diag_gaussian(mean: torch.Tensor, log_var: torch.Tensor) -> MultivariateNormal:
     """N(mean, diag(exp(log_var))) as a MultivariateNormal, batch shape mean.shape[:-1]."""
-    return MultivariateNormal(mean, scale_tril=torch.diag_embed(torch.exp(0.5 * log_var)))
+    return MultivariateNormal(mean, scale_tril=torch.diag_embed(torch.exp(0.5 * log_var)), validate_args=False)
 
 
 def standard_normal_kl(mean: torch.Tensor, log_var: torch.Tensor) -> torch.Tensor:
-    """KL(N(mean, diag exp(log_var)) || N(0, I)), (...,)."""
-    q = Independent(Normal(mean, torch.exp(0.5 * log_var)), 1)
-    prior = Independent(Normal(torch.zeros_like(mean), torch.ones_like(mean)), 1)
-    return kl_divergence(q, prior)
+    """KL(N(mean, diag exp(log_var)) || N(0, I)) = 0.5 sum(var + mean^2 - 1 - log_var), (...,)."""
+    return 0.5 * (torch.exp(log_var) + mean.square() - 1.0 - log_var).sum(-1)
+
+
+def propagated_diag_kl(A: torch.Tensor, mean_hat: torch.Tensor, log_var: torch.Tensor,
+                       mean_q: torch.Tensor, log_var_q: torch.Tensor) -> torch.Tensor:
+    """KL(N(mean_hat, A diag(var) A^T) || N(mean_q, diag(var_q))) in closed form, (...,).
+
+    = 0.5 [tr(Sq^-1 A S A^T) + (mq - m)^T Sq^-1 (mq - m) - n + log det Sq - log det(A S A^T)],
+    with tr(Sq^-1 A S A^T) = sum_ij A_ij^2 var_j / var_q,i and
+    log det(A S A^T) = 2 log |det A| + sum log var. A (n, n); the rest (..., n).
+    """
+    inv_var_q = torch.exp(-log_var_q)
+    trace = (torch.exp(log_var) @ A.square().T * inv_var_q).sum(-1)
+    mahalanobis = ((mean_q - mean_hat).square() * inv_var_q).sum(-1)
+    log_det_ratio = log_var_q.sum(-1) - log_var.sum(-1) - 2.0 * torch.linalg.slogdet(A)[1]
+    return 0.5 * (trace + mahalanobis - A.shape[-1] + log_det_ratio)
 
 
 def loss_terms(model, obs: torch.Tensor, actions: torch.Tensor, index: torch.Tensor, n_samples: int = 1) -> dict:
@@ -62,17 +75,29 @@ def deterministic_terms(model, obs, actions, z) -> dict:
 
 def variational_terms(model, obs, actions, mean, log_var, n_samples: int) -> dict:
     """E2C/VAD: q_t = N(mean[:, 0], diag exp(log_var[:, 0])), likewise q_{t+1};
-    q_hat_{t+j} propagated by (A, B) as N(A mu + B u, A Sigma A^T)."""
-    nd = len(model.obs_shape)
-    q_t = diag_gaussian(mean[:, 0], log_var[:, 0])
-    q_next = diag_gaussian(mean[:, 1], log_var[:, 1])
-    mu, cov, q_hats = mean[:, 0], q_t.covariance_matrix, []
-    for j in range(actions.shape[1]):
-        q_hats.append(model.dynamics.gaussian(mu, cov, actions[:, j]))
-        mu, cov = model.dynamics.propagate(mu, cov, actions[:, j])
-    z_t = q_t.rsample((n_samples,))                                           # (M, B, n_z)
-    z_hat = torch.stack([q.rsample((n_samples,)) for q in q_hats], dim=2)      # (M, B, k, n_z)
+    q_hat_{t+j} = N(A^j mu + sum_i A^(j-1-i) B u_i, A^j Sigma A^jT), propagated by (A, B).
+
+    Closed-form KLs, and q_hat_{t+j} sampled as its mean plus A^j (std * eps): A^j Sigma^(1/2)
+    is a square root of its covariance, so this is the same distribution as sampling
+    MultivariateNormal(mean, A^j Sigma A^jT) (tests check both against torch.distributions).
+    """
+    nd, k = len(model.obs_shape), actions.shape[1]
+    A = model.dynamics.A
+    mu_t, std_t = mean[:, 0], torch.exp(0.5 * log_var[:, 0])
+    means, mu = [], mu_t
+    for j in range(k):
+        mu = model.dynamics(mu, actions[:, j])
+        means.append(mu)
+    means = torch.stack(means, dim=1)                                         # (B, k, n_z)
+    powers = [A]
+    for _ in range(k - 1):
+        powers.append(A @ powers[-1])
+    powers = torch.stack(powers)                                              # (k, n_z, n_z): A^1..A^k
+    eps = torch.randn(n_samples, len(mu_t), k + 1, mu_t.shape[-1])            # (M, B, k+1, n_z)
+    noise = std_t[:, None] * eps[:, :, 1:]                                    # (M, B, k, n_z)
+    z_t = mu_t + std_t * eps[:, :, 0]                                         # (M, B, n_z)
+    z_hat = means + (powers @ noise.unsqueeze(-1)).squeeze(-1)                # (M, B, k, n_z)
     return {"rec": bce(model.decoder(z_t), obs[:, 0], nd).mean(),
             "pred": bce(model.decoder(z_hat), obs[:, 1:], nd).mean(),
-            "cons": kl_divergence(q_hats[0], q_next).mean(),
+            "cons": propagated_diag_kl(A, means[:, 0], log_var[:, 0], mean[:, 1], log_var[:, 1]).mean(),
             "reg": (standard_normal_kl(mean[:, 0], log_var[:, 0]) + standard_normal_kl(mean[:, 1], log_var[:, 1])).mean()}

@@ -20,7 +20,8 @@ def save_model(model: LatentModel, path) -> None:
     """Write `model` to `path` (a temporary file in the same folder, renamed into place)."""
     payload = {"format": FORMAT, "version": VERSION, "kind": model.kind, "env": model.env_name,
                "obs_shape": list(model.obs_shape), "action_dim": model.action_dim,
-               "config": dict(model.config), "state_dict": model.state_dict()}
+               "config": dict(model.config), "state_dict": model.state_dict(),
+               "history": {name: [float(v) for v in values] for name, values in model.history.items()}}
     path = os.fspath(path)
     folder = os.path.dirname(os.path.abspath(path))
     with tempfile.NamedTemporaryFile(dir=folder, suffix=".pt.tmp", delete=False) as tmp:
@@ -53,6 +54,7 @@ def load_model(path) -> LatentModel:
         if model.decoder_only and "train_obs" in state:
             model.attach_stored(state["codebook.mean"], state["train_obs"])
         model.load_state_dict(state)
+        model.history = {str(name): [float(v) for v in values] for name, values in payload.get("history", {}).items()}
     except (KeyError, RuntimeError, TypeError, ValueError) as err:
         raise ValueError(f"{path} holds a damaged tvad_mini model: {err}") from err
     return model.eval()
