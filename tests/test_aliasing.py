@@ -98,3 +98,16 @@ def test_diverging_pair(env):
     assert not np.array_equal(after[0], after[1])
     with pytest.raises(ValueError, match="no aliased pair"):
         aliasing.diverging_pair(env, actions=np.zeros((1, 2)))
+
+
+def test_history_oracle(env):
+    data = tv.collect(env, 200, 6, seed=4)
+    start_aliased = aliasing.aliased_mask(env.observe(data.states[:, 0]))
+    # the world is deterministic: from a state no other shares, the true dynamics predict exactly
+    clear = np.flatnonzero(~start_aliased)
+    assert aliasing.history_oracle_hits(env, data, clear, n_actions=3).all()
+    # from aliased starts the history does not always settle it, but it helps a lot
+    hidden = np.flatnonzero(start_aliased)
+    with_history = aliasing.history_oracle_hits(env, data, hidden, n_actions=3).mean()
+    without = aliasing.history_oracle_hits(env, data, hidden, n_actions=0).mean()
+    assert 0.5 < with_history <= 1 and without < with_history

@@ -134,3 +134,30 @@ def diverging_pair(env, actions=None) -> tuple[np.ndarray, np.ndarray]:
                 if differs.any():
                     return states[[i, j]], actions[np.argmax(differs)]
     raise ValueError("no aliased pair of states has diverging futures under these actions")
+
+
+def history_oracle_hits(env, data: Trajectories, index, n_actions: int = 3) -> np.ndarray:
+    """What a predictor that knows the world's true dynamics can do (discrete worlds).
+
+    For trajectories `index` of `data`: keep every state consistent with x_0..x_{n_actions}
+    under u_0..u_{n_actions - 1} (a Bayes filter with a uniform prior over env.all_states()),
+    predict x_{n_actions + 1} as the most common next observation among them after
+    u_{n_actions}, and return (len(index),) bool: that prediction is right in every pixel.
+    """
+    index = np.asarray(index)
+    states = env.all_states()
+    m, s = len(index), len(states)
+    current = np.repeat(states[None], m, axis=0).reshape(m * s, -1)                 # every hypothesis, (m*s, ds)
+    consistent = np.ones(m * s, dtype=bool)
+    for t in range(n_actions + 1):
+        seen = np.repeat(data.obs[index, t], s, axis=0)
+        consistent &= np.all(env.observe(current) == seen, axis=(1, 2))
+        current = env.step(current, np.repeat(data.actions[index, t], s, axis=0))
+    consistent = consistent.reshape(m, s)
+    predicted = env.observe(current).reshape(m, s, -1)
+    truth = data.obs[index, n_actions + 1].reshape(m, 1, -1)
+    right = np.all(predicted == truth, axis=2)                                    # (m, s): this hypothesis would be right
+    ids = group_ids(predicted.reshape(m * s, -1)).reshape(m, s)
+    votes = np.zeros((m, ids.max() + 1))
+    np.add.at(votes, (np.repeat(np.arange(m), s), ids.ravel()), consistent.ravel())
+    return right[np.arange(m), np.argmax(np.where(consistent, votes[np.arange(m)[:, None], ids], -1), axis=1)]
