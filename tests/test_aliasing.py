@@ -5,11 +5,6 @@ import tvad_mini as tv
 from tvad_mini import aliasing
 
 
-@pytest.fixture
-def env():
-    return tv.make_env("moving_block")
-
-
 def test_moving_block_counts(env):
     obs = env.observe(env.all_states())
     classes = aliasing.aliasing_classes(obs)

@@ -7,11 +7,6 @@ from tvad_mini import analysis as an
 
 
 @pytest.fixture(scope="module")
-def env():
-    return tv.make_env("moving_block")
-
-
-@pytest.fixture(scope="module")
 def data(env):
     return tv.collect(env, 30, 8, seed=0)
 

@@ -8,11 +8,6 @@ from tvad_mini.closed_loop import control_trials
 
 
 @pytest.fixture(scope="module")
-def env():
-    return tv.make_env("moving_block")
-
-
-@pytest.fixture(scope="module")
 def models(env):
     data = tv.collect(env, 40, 10, seed=0)
     out = {}

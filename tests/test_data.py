@@ -6,11 +6,6 @@ import pytest
 import tvad_mini as tv
 
 
-@pytest.fixture
-def env():
-    return tv.make_env("moving_block")
-
-
 def test_shapes_and_consistency(env):
     data = tv.collect(env, n_traj=30, horizon=7, seed=0)
     assert data.states.shape == (30, 8, 2)

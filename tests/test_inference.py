@@ -11,11 +11,6 @@ from tvad_mini.train import train
 
 
 @pytest.fixture(scope="module")
-def env():
-    return tv.make_env("moving_block")
-
-
-@pytest.fixture(scope="module")
 def data(env):
     return tv.collect(env, 40, 10, seed=3)
 

@@ -14,11 +14,6 @@ KINDS = ["ae", "e2c", "ad", "vad"]
 
 
 @pytest.fixture(scope="module")
-def env():
-    return tv.make_env("moving_block")
-
-
-@pytest.fixture(scope="module")
 def data(env):
     return tv.collect(env, 6, 5, seed=1)
 

@@ -5,11 +5,6 @@ import torch
 import tvad_mini as tv
 
 
-@pytest.fixture
-def env():
-    return tv.make_env("moving_block")
-
-
 def test_conventions(env):
     assert (env.state_dim, env.action_dim, env.obs_shape) == (2, 2, (8, 12))
     np.testing.assert_array_equal(env.action_low, [-3, -3])
