@@ -12,6 +12,7 @@ import json
 import os
 from pathlib import Path
 
+from .cache import cache_dir
 from .data import Trajectories, collect
 from .envs import make_env
 from .models.latent_models import LatentModel, make_model
@@ -58,11 +59,6 @@ def recipe_data(task: str) -> tuple[Trajectories, Trajectories]:
         raise ValueError(f"unknown task {task!r}; expected one of {sorted(RECIPES)}")
     env, d = make_env(task), RECIPES[task]["data"]
     return tuple(collect(env, d[part]["n_traj"], d[part]["horizon"], d[part]["seed"]) for part in ("train", "test"))
-
-
-def cache_dir() -> Path:
-    """$TVAD_CACHE if set, else ~/.cache/tvad_mini."""
-    return Path(os.environ.get("TVAD_CACHE") or Path.home() / ".cache" / "tvad_mini")
 
 
 def cache_path(task: str, kind: str) -> Path:

@@ -1,7 +1,10 @@
 """Pick torch's thread count by measurement: tiny models often run far faster on 1 thread.
 
 `use_fastest_threads()` times a few forward/backward passes of a small decoder-sized MLP
-at 1 thread and at torch's default, once per process, and keeps the faster setting. It also
+at 1 thread and at torch's default and keeps the faster setting. Results differ in the last
+bits between thread counts, so the choice is measured once per machine and kept in the cache
+folder: every later process on the machine computes with the same count, and the same seed
+gives the same numbers. It also
 flushes denormal floats to zero (torch.set_flush_denormal): as training converges, tiny
 gradients and Adam moments become denormal and each CPU op on them gets slow; measured on
 2 cores, an AD training step went from 8 ms to 16-18 ms after 400 steps without it, and
@@ -10,10 +13,12 @@ stayed at 8 ms with it (values below ~1e-38 become 0, nothing else changes).
 from __future__ import annotations
 
 import functools
+import json
 import time
 
 import torch
 
+from .cache import cache_dir, write_json_atomically
 from .models.decoder import mlp
 
 
@@ -34,12 +39,25 @@ def time_passes(n_threads: int, repeats: int = 10, batch: int = 256) -> float:
 
 @functools.cache
 def fastest_num_threads() -> int:
-    """The faster of 1 thread and torch's default thread count, measured once per process."""
+    """The faster of 1 thread and torch's default thread count: read from
+    cache_dir()/threads.json when it was measured on this machine already, else measured and
+    written there."""
     default = torch.get_num_threads()
     if default == 1:
         return 1
-    timings = {1: time_passes(1), default: time_passes(default)}
-    return min(timings, key=timings.get)
+    path = cache_dir() / "threads.json"
+    key = f"torch {torch.__version__}, default {default} threads"
+    try:
+        known = json.loads(path.read_text())
+    except (OSError, ValueError):
+        known = {}
+    if not isinstance(known, dict):
+        known = {}
+    if known.get(key) not in (1, default):
+        timings = {1: time_passes(1), default: time_passes(default)}
+        known[key] = min(timings, key=timings.get)
+        write_json_atomically(path, known)
+    return known[key]
 
 
 def use_fastest_threads() -> int:
