@@ -128,3 +128,14 @@ def test_tracking_hits_on_aliased_starts(ad, env, data):
     assert tracking_accuracy(ad, data, n_actions=2, n_candidates=8, steps=3) == hit.mean()
     with pytest.raises(ValueError, match="n_actions"):
         tracking_hits(ad, data, n_actions=data.horizon)
+
+
+def test_refine_stops_when_converged(ad):
+    from tvad_mini.inference import refine
+    obs = torch.as_tensor(ad.train_obs[:3])
+    z0 = torch.randn(3, 5, 2, generator=torch.Generator().manual_seed(0))
+    full = refine(ad, z0, obs, 20, 0.1)
+    assert torch.equal(refine(ad, z0, obs, 20, 0.1, tol=0.0), full)             # tol 0: every step
+    # an enormous tolerance counts every step as converged: it stops after `patience` steps
+    assert torch.equal(refine(ad, z0, obs, 20, 0.1, tol=1e9, patience=2), refine(ad, z0, obs, 2, 0.1))
+    assert not torch.equal(refine(ad, z0, obs, 2, 0.1), full)

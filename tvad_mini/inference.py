@@ -16,7 +16,10 @@ from .models.latent_models import LatentModel
 from .models.loss import bce
 from .threads import use_fastest_threads
 
-SEARCH_DEFAULTS = {"n_candidates": 64, "n_top": 16, "steps": 40, "lr": 0.1, "noise": 0.05, "seed": 0}
+SEARCH_DEFAULTS = {"n_candidates": 64, "n_top": 16, "steps": 40, "lr": 0.1, "noise": 0.05, "seed": 0, "tol": 0.0}
+# Stop when the best candidate has converged: on the moving block as accurate as the defaults
+# at about a quarter of the time (benchmarks/bench_embedding.py measures both side by side).
+FAST_SEARCH = {"n_candidates": 32, "tol": 0.01}
 
 
 def search_config(options: dict) -> dict:
@@ -79,14 +82,25 @@ def candidate_losses(model: LatentModel, z: torch.Tensor, obs: torch.Tensor) -> 
 
 
 @torch.enable_grad()
-def refine(model: LatentModel, z: torch.Tensor, obs: torch.Tensor, steps: int, lr: float) -> torch.Tensor:
-    """`steps` Adam steps on every candidate at once, decoder frozen: (B, K, n_z) -> (B, K, n_z).
-    Adam acts elementwise and each candidate's loss depends on it alone, so this equals
-    optimising each candidate separately."""
+def refine(model: LatentModel, z: torch.Tensor, obs: torch.Tensor, steps: int, lr: float,
+           tol: float = 0.0, patience: int = 3) -> torch.Tensor:
+    """Up to `steps` Adam steps on every candidate at once, decoder frozen: (B, K, n_z) ->
+    (B, K, n_z). Adam acts elementwise and each candidate's loss depends on it alone, so this
+    equals optimising each candidate separately. With tol > 0 it stops once no row's best
+    loss has fallen by more than tol (BCE summed over pixels) for `patience` steps in a row:
+    the answer has converged (the other candidates may still be moving)."""
     z = z.detach().clone().requires_grad_(True)
     optimizer = torch.optim.Adam([z], lr=lr)
+    previous, still = None, 0
     for _ in range(steps):
-        (z.grad,) = torch.autograd.grad(candidate_losses(model, z, obs).sum(), z)
+        losses = candidate_losses(model, z, obs)
+        if tol > 0:
+            best = losses.detach().min(dim=1).values
+            still = still + 1 if previous is not None and float((previous - best).max()) <= tol else 0
+            if still >= patience:      # converged
+                break
+            previous = best
+        (z.grad,) = torch.autograd.grad(losses.sum(), z)
         optimizer.step()
     return z.detach()
 
@@ -102,7 +116,7 @@ def embed_search(model: LatentModel, obs, **options) -> tuple[torch.Tensor, torc
     obs = model.check_obs(obs)
     gen = torch.Generator().manual_seed(int(cfg["seed"]))
     z0 = initial_candidates(model, obs, int(cfg["n_candidates"]), int(cfg["n_top"]), cfg["noise"], gen)
-    z = refine(model, z0, obs, int(cfg["steps"]), cfg["lr"])
+    z = refine(model, z0, obs, int(cfg["steps"]), cfg["lr"], float(cfg["tol"]))
     with torch.no_grad():
         losses = candidate_losses(model, z, obs)
     return pick(z, losses), z, losses
