@@ -144,12 +144,13 @@ class DecoderOnlyModel(LatentModel):
         return self.codebook(index)
 
     def embed(self, obs, **search) -> torch.Tensor:
-        """Inference search (tvad_mini.inference.embed_search): (B, *obs_shape) -> (B, n_z).
-        Identical observations are searched once and share the result."""
-        from ..inference import embed_search
+        """Inference search (tvad_mini.inference.embed_search, FAST_SEARCH unless `search`
+        says otherwise): (B, *obs_shape) -> (B, n_z). Identical observations are searched once
+        and share the result."""
+        from ..inference import FAST_SEARCH, embed_search
         obs = self.check_obs(obs)
         unique, inverse = torch.unique(obs.flatten(1), dim=0, return_inverse=True)
-        return embed_search(self, unique.view(-1, *self.obs_shape), **search)[0][inverse]
+        return embed_search(self, unique.view(-1, *self.obs_shape), **{**FAST_SEARCH, **search})[0][inverse]
 
 
 class AE(EncoderModel):
