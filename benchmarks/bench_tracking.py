@@ -8,7 +8,8 @@ thresholded at 0.5). Target: VAD >= 0.9, AE well below. Also prints the time tra
 import time
 
 import tvad_mini as tv
-from tvad_mini.evaluate import NAMES, aliased_start, tracking_accuracy
+from tvad_mini.aliasing import aliased_in_world
+from tvad_mini.evaluate import NAMES, tracking_accuracy
 from tvad_mini.pretrained import recipe_data
 from tvad_mini.threads import use_fastest_threads
 
@@ -16,7 +17,7 @@ from tvad_mini.threads import use_fastest_threads
 def main() -> None:
     print(f"torch threads: {use_fastest_threads()}")
     _, test = recipe_data("moving_block")
-    n = int(aliased_start(tv.make_env("moving_block"), test).sum())
+    n = int(aliased_in_world(tv.make_env("moving_block"), test.obs[:, 0]).sum())
     print(f"{n} of {test.n_traj} test trajectories start in an aliased state")
     for kind in ["vad", "ad", "ae", "e2c"]:
         model = tv.pretrained("moving_block", kind)

@@ -97,7 +97,7 @@ def test_diverging_pair(env):
 
 def test_history_oracle(env):
     data = tv.collect(env, 200, 6, seed=4)
-    start_aliased = aliasing.aliased_mask(env.observe(data.states[:, 0]))
+    start_aliased = aliasing.aliased_in_world(env, data.obs[:, 0])
     # the world is deterministic: from a state no other shares, the true dynamics predict exactly
     clear = np.flatnonzero(~start_aliased)
     assert aliasing.history_oracle_hits(env, data, clear, n_actions=3).all()
@@ -106,3 +106,9 @@ def test_history_oracle(env):
     with_history = aliasing.history_oracle_hits(env, data, hidden, n_actions=3).mean()
     without = aliasing.history_oracle_hits(env, data, hidden, n_actions=0).mean()
     assert 0.5 < with_history <= 1 and without < with_history
+
+
+def test_aliased_in_world_compares_with_the_world_not_the_sample(env):
+    one_each = env.observe(np.array([[6, 3], [9, 0]]))      # (6, 3) shares its observation with (6, 2)...
+    np.testing.assert_array_equal(aliasing.aliased_in_world(env, one_each), [True, False])
+    assert not aliasing.aliased_mask(one_each).any()        # ...which the two items alone cannot show

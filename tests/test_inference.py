@@ -118,8 +118,9 @@ def test_tracker_options_and_resampling(ad, data):
 
 
 def test_tracking_hits_on_aliased_starts(ad, env, data):
-    from tvad_mini.evaluate import aliased_start, tracking_accuracy, tracking_hits
-    start = aliased_start(env, data)
+    from tvad_mini.aliasing import aliased_in_world
+    from tvad_mini.evaluate import tracking_accuracy, tracking_hits
+    start = aliased_in_world(env, data.obs[:, 0])
     world = env.observe(env.all_states())
     expected = tv.aliasing.aliased_mask(world)[data.states[:, 0, 0] * 9 + data.states[:, 0, 1]]
     assert np.array_equal(start, expected)

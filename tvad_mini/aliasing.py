@@ -50,6 +50,15 @@ def aliased_mask(obs) -> np.ndarray:
     return np.bincount(ids)[ids] > 1
 
 
+def aliased_in_world(env, obs) -> np.ndarray:
+    """(n,) bool: True where an observation (n, *obs_shape) is shared by several states of the
+    discrete world `env` (unlike aliased_mask, which compares the items with each other)."""
+    world = env.observe(env.all_states())
+    ids = group_ids(np.concatenate([world, np.asarray(obs, dtype=world.dtype)]))
+    counts = np.bincount(ids[:len(world)], minlength=ids.max() + 1)
+    return counts[ids[len(world):]] > 1
+
+
 def aliased_fraction(obs) -> float:
     """Fraction of items whose observation is shared with another item."""
     return float(aliased_mask(obs).mean())

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from .aliasing import group_ids
+from .aliasing import aliased_in_world
 from .data import Trajectories
 from .envs import make_env
 from .inference import LatentTracker
@@ -64,15 +64,6 @@ def error_table(results: dict) -> str:
     return "\n".join([head, rule, *rows])
 
 
-def aliased_start(env, test_data: Trajectories) -> np.ndarray:
-    """(N,) bool: True where a trajectory's first observation is shared by several states of
-    the (discrete) world, i.e. its start state is aliased."""
-    world = env.observe(env.all_states())
-    ids = group_ids(np.concatenate([world, test_data.obs[:, 0]]))
-    counts = np.bincount(ids[:len(world)], minlength=ids.max() + 1)
-    return counts[ids[len(world):]] > 1
-
-
 @torch.no_grad()
 def tracking_hits(model: LatentModel, test_data: Trajectories, n_actions: int = 3, n_candidates: int = 64,
                   seed: int = 0, **tracker_options) -> tuple[np.ndarray, np.ndarray]:
@@ -85,7 +76,7 @@ def tracking_hits(model: LatentModel, test_data: Trajectories, n_actions: int = 
     """
     if n_actions + 1 > test_data.horizon:
         raise ValueError(f"n_actions + 1 must be <= the test horizon {test_data.horizon}, got {n_actions + 1}")
-    index = np.flatnonzero(aliased_start(make_env(model.env_name), test_data))
+    index = np.flatnonzero(aliased_in_world(make_env(model.env_name), test_data.obs[:, 0]))
     obs = torch.as_tensor(test_data.obs[index], dtype=torch.float32)
     actions = torch.as_tensor(test_data.actions[index], dtype=torch.float32)
     tracker = LatentTracker(model, n_candidates=n_candidates, seed=seed, **tracker_options)
