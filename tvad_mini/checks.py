@@ -200,8 +200,8 @@ def _search_cases(seed: int, n: int = 3):
 def check_candidate_losses(candidate_losses, seed: int = 0) -> int:
     """candidate_losses(decoder, z, obs) -> the BCE (B, K) of every candidate's decoded logits."""
     from .inference import candidate_losses as reference
-    cases = [(m.decoder, z, obs) for m, z, obs in _search_cases(seed)]
-    model = _search_cases(seed)[0][0]
+    triples = _search_cases(seed)
+    cases, model = [(m.decoder, z, obs) for m, z, obs in triples], triples[0][0]
     return check_against_reference(
         candidate_losses, lambda decoder, z, obs: reference(model, z, obs), cases, "candidate_losses",
         hint="decoder(z) has shape (B, K, 8, 12); compare it with obs[:, None] (one observation per row, shared by "
