@@ -131,6 +131,28 @@ def test_tracking_hits_on_aliased_starts(ad, env, data):
         tracking_hits(ad, data, n_actions=data.horizon)
 
 
+def test_true_state_hits_counts_the_entries_of_the_true_state(ad, env, data):
+    from tvad_mini.evaluate import true_state_hits
+    test = tv.collect(env, 30, 10, seed=9)
+    index = np.arange(30)
+    got = true_state_hits(ad, data, test, index, n_actions=2)
+    states = data.states.reshape(-1, 2)
+    for n in index:                                  # the same count, one trajectory at a time
+        entries = np.flatnonzero((states == test.states[n, 2]).all(1))
+        if len(entries) == 0:
+            assert np.isnan(got[n])
+            continue
+        u = torch.as_tensor(test.actions[n, 2], dtype=torch.float32).expand(len(entries), 2)
+        with torch.no_grad():
+            pred = ad.decode(ad.dynamics(ad.codebook.mean[torch.as_tensor(entries)], u)) > 0.5
+        assert got[n] == pytest.approx(float((pred == torch.as_tensor(test.obs[n, 3] > 0.5)).flatten(1).all(1).float().mean()))
+    assert np.isnan(got).any() and not np.isnan(got).all()   # 30 x 11 visits miss some of the 162 states
+    with pytest.raises(ValueError, match="trained on"):
+        true_state_hits(ad, test, test, index)
+    with pytest.raises(ValueError, match="decoder-only"):
+        true_state_hits(make_model("ae", env), data, test, index)
+
+
 def test_refine_stops_when_converged(ad):
     from tvad_mini.inference import refine
     obs = torch.as_tensor(ad.train_obs[:3])

@@ -1,5 +1,5 @@
-"""Reconstruction and k-step prediction errors of a model (paper Table 1, right half), and
-how well a tracker disambiguates aliased starts.
+"""Reconstruction and k-step prediction errors of a model (paper Table 1, right half), how
+well a tracker disambiguates aliased starts, and how right the model is from the true state.
 
 The error metric is the per-pixel MSE of decoded probabilities against the true observations,
 the same as tvad_mini.aliasing.encoder_floor, so the two can be compared.
@@ -14,6 +14,7 @@ from .data import Trajectories
 from .envs import make_env
 from .inference import LatentTracker
 from .models.latent_models import LatentModel
+from .train import same_obs
 
 NAMES = {"ae": "AE", "e2c": "E2C", "ad": "AD", "vad": "VAD (ours)"}
 
@@ -93,3 +94,32 @@ def tracking_accuracy(model: LatentModel, test_data: Trajectories, n_actions: in
     """Fraction of aliased-start test trajectories whose next observation after `n_actions`
     tracked actions is predicted exactly (see tracking_hits)."""
     return float(tracking_hits(model, test_data, n_actions, n_candidates, seed, **tracker_options)[0].mean())
+
+
+@torch.no_grad()
+def true_state_hits(model: LatentModel, train_data: Trajectories, test_data: Trajectories, index,
+                    n_actions: int = 3) -> np.ndarray:
+    """How right a decoder-only model is when told the hidden state (discrete worlds).
+
+    For test trajectory n in `index`, every codebook entry whose training state equals the
+    true s_{n_actions} (one per visit of that state in train_data, which must be the model's
+    training data) is rolled one step with u_{n_actions}, decoded and thresholded at 0.5.
+    Returns (len(index),) float64: the fraction of those entries whose prediction equals
+    x_{n_actions + 1} in every pixel, NaN where the state never occurs in train_data. It is
+    what a tracker that finds the right state, but not which of its latents, can expect.
+    """
+    if not model.decoder_only:
+        raise ValueError(f"true_state_hits needs a decoder-only model (ad, vad), got {model.kind!r}")
+    if not same_obs(model, torch.as_tensor(train_data.obs, dtype=torch.float32)):
+        raise ValueError("train_data must be the trajectories the model was trained on (its codebook indexes them)")
+    if n_actions + 1 > test_data.horizon:
+        raise ValueError(f"n_actions + 1 must be <= the test horizon {test_data.horizon}, got {n_actions + 1}")
+    index = np.asarray(index, dtype=np.int64)
+    states = train_data.states.reshape(-1, train_data.states.shape[-1])                  # (C, ds), entry order
+    rows, entries = np.nonzero(np.all(states[None] == test_data.states[index, n_actions][:, None], axis=2))
+    z = model.codebook.mean.detach()[torch.as_tensor(entries)]
+    u = torch.as_tensor(test_data.actions[index[rows], n_actions], dtype=torch.float32)
+    truth = torch.as_tensor(test_data.obs[index[rows], n_actions + 1]) > 0.5
+    right = ((model.decode(model.dynamics(z, u)) > 0.5) == truth).flatten(1).all(1).numpy()
+    counts = np.bincount(rows, minlength=len(index))
+    return np.where(counts > 0, np.bincount(rows, weights=right, minlength=len(index)) / np.maximum(counts, 1), np.nan)
