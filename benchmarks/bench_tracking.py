@@ -23,7 +23,7 @@ import torch
 import tvad_mini as tv
 from tvad_mini.aliasing import aliased_in_world, history_oracle_hits
 from tvad_mini.envs.moving_block import MovingBlock
-from tvad_mini.evaluate import NAMES, tracking_hits, true_state_hits
+from tvad_mini.evaluate import NAMES, decodes_exactly, tracking_hits, true_state_hits
 from tvad_mini.pretrained import recipe_data
 from tvad_mini.threads import use_fastest_threads
 
@@ -40,15 +40,14 @@ class EdgelessBlock(MovingBlock):
 
 
 @torch.no_grad()
-def unaliased_one_step(model, test) -> float:
+def unaliased_one_step(env, model, test) -> float:
     """Fraction of test transitions from an unaliased x_t whose prediction decode(A embed(x_t)
     + B u_t) > 0.5 equals x_{t+1} exactly."""
     obs = test.obs[:, :-1].reshape(-1, *model.obs_shape)
-    keep = ~aliased_in_world(tv.make_env("moving_block"), obs)
-    z = model.embed(obs[keep])
+    keep = ~aliased_in_world(env, obs)
     u = torch.as_tensor(test.actions.reshape(-1, model.action_dim)[keep], dtype=torch.float32)
-    truth = torch.as_tensor(test.obs[:, 1:].reshape(-1, *model.obs_shape)[keep]) > 0.5
-    return float(((model.decode(model.dynamics(z, u)) > 0.5) == truth).flatten(1).all(1).float().mean())
+    predicted = model.dynamics(model.embed(obs[keep]), u)
+    return float(decodes_exactly(model, predicted, test.obs[:, 1:].reshape(-1, *model.obs_shape)[keep]).float().mean())
 
 
 def main() -> None:
@@ -64,7 +63,7 @@ def main() -> None:
         line = f"{NAMES[kind]:>10}: tracking accuracy {hits.mean():.3f}  ({time.perf_counter() - start:5.2f} s)"
         if model.decoder_only:
             line += f"; told the true state {np.nanmean(true_state_hits(model, train, test, index)):.3f}"
-        print(line + f"; one step from unaliased x_t {unaliased_one_step(model, test):.3f}")
+        print(line + f"; one step from unaliased x_t {unaliased_one_step(env, model, test):.3f}")
     print(f"true-dynamics filter: {history_oracle_hits(env, test, index).mean():.3f}")
     print(f"filter in the world without edges: {history_oracle_hits(EdgelessBlock(), test, index).mean():.3f}")
 

@@ -13,6 +13,7 @@ import time
 import numpy as np
 import torch
 
+from .evaluate import decodes_exactly
 from .inference import SEARCH_DEFAULTS, embed_search, refine
 from .threads import use_fastest_threads
 
@@ -302,8 +303,7 @@ def median_time(fn, repeats: int, warm_up: bool = True, clock=time.perf_counter)
 
 def exact_fraction(model, z: torch.Tensor, obs: torch.Tensor) -> float:
     """Fraction of rows whose decoding z (B, n_z), thresholded at 0.5, equals obs (B, *obs_shape)."""
-    with torch.no_grad():
-        return float(((model.decode(z) > 0.5) == (obs > 0.5)).flatten(1).all(1).float().mean())
+    return float(decodes_exactly(model, z, obs).float().mean())
 
 
 def embedding_cost(models: dict, observations, batch_sizes=(1, 10, 100, 1000, 10000), candidates=None,

@@ -49,6 +49,13 @@ def prediction_errors(model: LatentModel, test_data: Trajectories, horizons=(1, 
     return errors
 
 
+@torch.no_grad()
+def decodes_exactly(model: LatentModel, z: torch.Tensor, target) -> torch.Tensor:
+    """(B,) bool: decode(z) for z (B, n_z), thresholded at 0.5, equals target (B, *obs_shape)
+    (thresholded likewise) in every pixel."""
+    return ((model.decode(z) > 0.5) == (torch.as_tensor(target) > 0.5)).flatten(1).all(1)
+
+
 def mse(model: LatentModel, z: torch.Tensor, target: torch.Tensor) -> float:
     """Per-pixel MSE of decode(z) (..., n_z) against target (..., *obs_shape)."""
     probs = model.decode(z.reshape(-1, z.shape[-1]))
@@ -84,8 +91,7 @@ def tracking_hits(model: LatentModel, test_data: Trajectories, n_actions: int = 
     z = tracker.reset(obs[:, 0])
     for t in range(n_actions):
         z = tracker.update(actions[:, t], obs[:, t + 1])
-    predicted = model.decode(model.dynamics(z, actions[:, n_actions])) > 0.5
-    hit = (predicted == (obs[:, n_actions + 1] > 0.5)).flatten(1).all(1)
+    hit = decodes_exactly(model, model.dynamics(z, actions[:, n_actions]), obs[:, n_actions + 1])
     return hit.numpy(), index
 
 
@@ -119,7 +125,6 @@ def true_state_hits(model: LatentModel, train_data: Trajectories, test_data: Tra
     rows, entries = np.nonzero(np.all(states[None] == test_data.states[index, n_actions][:, None], axis=2))
     z = model.codebook.mean.detach()[torch.as_tensor(entries)]
     u = torch.as_tensor(test_data.actions[index[rows], n_actions], dtype=torch.float32)
-    truth = torch.as_tensor(test_data.obs[index[rows], n_actions + 1]) > 0.5
-    right = ((model.decode(model.dynamics(z, u)) > 0.5) == truth).flatten(1).all(1).numpy()
+    right = decodes_exactly(model, model.dynamics(z, u), test_data.obs[index[rows], n_actions + 1]).numpy()
     counts = np.bincount(rows, minlength=len(index))
     return np.where(counts > 0, np.bincount(rows, weights=right, minlength=len(index)) / np.maximum(counts, 1), np.nan)
