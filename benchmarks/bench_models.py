@@ -10,10 +10,9 @@ import time
 import torch
 
 import tvad_mini as tv
-from tvad_mini.inference import embed_search
 from tvad_mini.models import make_model
+from tvad_mini.models.search import SearchConfig
 from tvad_mini.pretrained import recipe, recipe_data
-from tvad_mini.threads import use_fastest_threads
 from tvad_mini.train import train
 
 
@@ -39,7 +38,7 @@ def codebook_note(model) -> str:
 
 
 def main() -> None:
-    print(f"torch threads: {use_fastest_threads()}")
+    print(f"torch threads: {torch.get_num_threads()}")
     env = tv.make_env("moving_block")
     train_data, _ = recipe_data("moving_block")
     models = {}
@@ -53,7 +52,7 @@ def main() -> None:
     with torch.no_grad():
         encoder = best_time(lambda: models["ae"].embed(obs), repeats=200)
     for kind in ["ad", "vad"]:
-        search = best_time(lambda: embed_search(models[kind], obs, n_candidates=64))
+        search = best_time(lambda: models[kind].search(obs, SearchConfig(n_candidates=64)))
         print(f"embed {kind:>3} batch 1, 64 candidates: {1e3 * search:6.1f} ms (target <= 40 ms), "
               f"{search / encoder:,.0f} x the AE encoder's {1e6 * encoder:.0f} us")
 

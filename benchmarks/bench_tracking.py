@@ -23,9 +23,9 @@ import torch
 import tvad_mini as tv
 from tvad_mini.aliasing import aliased_in_world, history_oracle_hits
 from tvad_mini.envs.moving_block import MovingBlock
-from tvad_mini.evaluate import NAMES, decodes_exactly, tracking_hits, true_state_hits
+from tvad_mini.evaluate import decodes_exactly, tracking_hits, true_state_hits
 from tvad_mini.pretrained import recipe_data
-from tvad_mini.threads import use_fastest_threads
+from tvad_mini.tables import NAMES
 
 
 class EdgelessBlock(MovingBlock):
@@ -51,7 +51,7 @@ def unaliased_one_step(env, model, test) -> float:
 
 
 def main() -> None:
-    print(f"torch threads: {use_fastest_threads()}")
+    print(f"torch threads: {torch.get_num_threads()}")
     train, test = recipe_data("moving_block")
     env = tv.make_env("moving_block")
     index = np.flatnonzero(aliased_in_world(env, test.obs[:, 0]))
@@ -59,7 +59,7 @@ def main() -> None:
     for kind in ["vad", "ad", "ae", "e2c"]:
         model = tv.pretrained("moving_block", kind)
         start = time.perf_counter()
-        hits, _ = tracking_hits(model, test, n_actions=3, n_candidates=64, seed=0)
+        hits, _ = tracking_hits(env, model, test, n_actions=3, seed=0)
         line = f"{NAMES[kind]:>10}: tracking accuracy {hits.mean():.3f}  ({time.perf_counter() - start:5.2f} s)"
         if model.decoder_only:
             line += f"; told the true state {np.nanmean(true_state_hits(model, train, test, index)):.3f}"

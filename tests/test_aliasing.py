@@ -28,23 +28,6 @@ def test_negative_zero_is_zero():
     assert len(aliasing.aliasing_classes(np.array([[0.0], [-0.0]]))) == 1
 
 
-def test_tolerance_pairs():
-    states = np.array([[0.0, 0.0], [5.0, 0.0], [0.1, 0.0], [9.0, 9.0]])
-    obs = np.array([[0.0, 0.0], [0.01, 0.0], [0.0, 0.0], [1.0, 1.0]])
-    np.testing.assert_array_equal(aliasing.aliased_pairs(states, obs, eps=0.05, min_pose_distance=1.0),
-                                  [[0, 1], [1, 2]])
-    assert len(aliasing.aliased_pairs(states, obs, eps=0.0, min_pose_distance=1.0)) == 0
-    assert len(aliasing.aliased_pairs(states, obs, eps=0.05, min_pose_distance=10.0)) == 0
-
-
-def test_tolerance_agrees_with_exact_on_discrete_world(env):
-    states = env.all_states()
-    obs = env.observe(states)
-    pairs = aliasing.aliased_pairs(states, obs, eps=0.0, min_pose_distance=0.5, pose_error=env.pose_error)
-    expected = sum(len(c) * (len(c) - 1) // 2 for c in aliasing.aliasing_classes(obs))
-    assert len(pairs) == expected
-
-
 def brute_force_floor(data, history):
     """Reference by dictionaries, one transition at a time."""
     groups = {}

@@ -4,6 +4,7 @@ import pytest
 
 import tvad_mini as tv
 from tvad_mini import analysis as an
+from tvad_mini import tables
 
 
 @pytest.fixture(scope="module")
@@ -89,7 +90,7 @@ def test_latent_topology_and_markdown(models, data):
     for scores in result.values():
         assert 0 <= scores["neighbours"] <= 1 and 0 <= scores["trust_distinct"] <= 1
         assert scores["jump"][0.1]["jump"] >= 0
-    table = an.topology_markdown(result)
+    table = tables.topology_table(result)
     assert sum(line.startswith("| ") for line in table.splitlines()) == 4 and "| VAD |" in table
 
 
@@ -121,12 +122,12 @@ def test_noise_sensitivity_errors(models):
 
 def test_table5_markdown_layout(models):
     result = an.noise_sensitivity({k: models[k] for k in ("ad", "vad")}, levels=[0.001, 0.5], n_entries=5, steps=2)
-    lines = an.table5_markdown(result).splitlines()
+    lines = tables.table5(result).splitlines()
     assert lines[0] == ("| Noise Level | Latent Similarity AD | Latent Similarity VAD | "
                         "State Similarity AD | State Similarity VAD |")
     assert len(lines) == 4 and lines[2].startswith("| 0.001 |") and lines[3].startswith("| 0.5 |")
     with pytest.raises(ValueError):
-        an.table5_markdown(result, kinds=("e2c",))
+        tables.table5(result, kinds=("e2c",))
 
 
 def test_embedding_cost_and_table4(models, data):
@@ -135,7 +136,7 @@ def test_embedding_cost_and_table4(models, data):
     assert result["batch_sizes"] == [1, 5] and result["candidates"] == [4, 2]
     for kind in models:
         assert len(result[kind]["seconds"]) == 2 and all(0 <= a <= 1 for a in result[kind]["accuracy"])
-    table = an.table4_markdown(result)
+    table = tables.table4(result)
     assert "| Encoder-decoder (AE) time [s] |" in table and "| AD / AE time |" in table
     assert "| VAD candidates | 4 | 2 |" in table
     with pytest.raises(ValueError, match="candidate count"):

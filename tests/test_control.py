@@ -1,17 +1,25 @@
-from types import SimpleNamespace
-
 import control
 import numpy as np
 import pytest
 import torch
 
-from tvad_mini.control import LQR, MPC, is_stabilisable
+import tvad_mini as tv
+from tvad_mini.control import LQR, MPC, is_stabilisable, latent_lqr, lqr_actions, mpc_actions, mpc_problem
 
 
-def model(A, B, box=3.0):
-    A, B = np.asarray(A, float), np.asarray(B, float)
-    return SimpleNamespace(A=torch.tensor(A), B=torch.tensor(B), action_low=-box * np.ones(B.shape[1]),
-                           action_high=box * np.ones(B.shape[1]))
+def model(A, B, box=None):
+    """A real moving-block model whose (A, B) are set by hand; its box is the world's [-3, 3]^2
+    unless `box` is given (then LQR/MPC get it as arguments, see box_of)."""
+    m = tv.make_model("ae", tv.make_env("moving_block"), hidden=8, latent_dim=np.shape(A)[0])
+    with torch.no_grad():
+        m.dynamics.A.copy_(torch.as_tensor(np.asarray(A, dtype=np.float32)))
+        m.dynamics.B = torch.nn.Parameter(torch.as_tensor(np.asarray(B, dtype=np.float32)))
+    m.box = box
+    return m
+
+
+def box_of(m) -> dict:
+    return {} if m.box is None else {"action_low": -m.box, "action_high": m.box}
 
 
 RNG = np.random.default_rng(0)
@@ -21,9 +29,10 @@ B_RANDOM = np.eye(2) + 0.3 * RNG.standard_normal((2, 2))
 
 def test_lqr_gain_is_the_dare_solution():
     Q, R = np.diag([1.0, 2.0]), 0.5 * np.eye(2)
-    lqr = LQR(model(A_RANDOM, B_RANDOM), Q=Q, R=R)
-    K, S, _ = control.dlqr(A_RANDOM, B_RANDOM, Q, R)
-    np.testing.assert_allclose(lqr.K, K)
+    K, S = latent_lqr(A_RANDOM, B_RANDOM, Q, R)
+    np.testing.assert_allclose(K, control.dlqr(A_RANDOM, B_RANDOM, Q, R)[0])
+    lqr = LQR(model(A_RANDOM, B_RANDOM), Q=Q, R=R)                          # the wrapper takes (A, B) from a model
+    np.testing.assert_allclose(lqr.K, latent_lqr(lqr.A, lqr.B, Q, R)[0])
     # S solves the DARE
     A, B = A_RANDOM, B_RANDOM
     residual = A.T @ S @ A - S - A.T @ S @ B @ np.linalg.solve(R + B.T @ S @ B, B.T @ S @ A) + Q
@@ -31,7 +40,7 @@ def test_lqr_gain_is_the_dare_solution():
 
 
 def test_lqr_act_is_clipped_feedback():
-    lqr = LQR(model(A_RANDOM, B_RANDOM))
+    lqr = LQR(model(A_RANDOM, B_RANDOM))                                     # the world's box, [-3, 3]^2
     z, goal = np.array([[0.1, -0.2], [50.0, -50.0]]), np.array([[0.0, 0.0], [0.0, 0.0]])
     u = lqr.act(z, goal)
     np.testing.assert_allclose(u[0], -lqr.K @ z[0])
@@ -58,6 +67,17 @@ def test_lqr_drives_the_latent_to_the_goal():
 def test_bad_costs(kwargs, match):
     with pytest.raises(ValueError, match=match):
         LQR(model(A_RANDOM, B_RANDOM), **kwargs)
+    with pytest.raises(ValueError, match=match):
+        latent_lqr(A_RANDOM, B_RANDOM, kwargs.get("Q", np.eye(2)), kwargs.get("R", np.eye(2)))
+
+
+def test_bad_action_box():
+    with pytest.raises(ValueError, match="action_low must be <= action_high"):
+        LQR(model(A_RANDOM, B_RANDOM), action_low=1.0, action_high=-1.0)
+    with pytest.raises(ValueError, match="action_high must be finite"):
+        MPC(model(A_RANDOM, B_RANDOM), action_high=[np.nan, 1.0])
+    with pytest.raises(ValueError, match="solver"):
+        MPC(model(A_RANDOM, B_RANDOM), solver="NOPE")
 
 
 def test_not_stabilisable():
@@ -66,15 +86,17 @@ def test_not_stabilisable():
     assert not is_stabilisable(A, B)
     assert is_stabilisable(A, np.array([[1.0], [0.0]]))
     with pytest.raises(ValueError, match="not stabilisable"):
-        LQR(model(A, B))
+        latent_lqr(A, B, np.eye(2), np.eye(1))
 
 
 def test_bad_latents():
     lqr = LQR(model(A_RANDOM, B_RANDOM))
-    with pytest.raises(ValueError, match=r"z must be a finite array of shape \(n, 2\)"):
+    with pytest.raises(ValueError, match=r"z must have shape \(n, 2\)"):
         lqr.act(np.zeros(2), np.zeros((1, 2)))
     with pytest.raises(ValueError, match="z_goal must be"):
         lqr.act(np.zeros((1, 2)), np.full((1, 2), np.nan))
+    with pytest.raises(ValueError, match="same number"):
+        lqr.act(np.zeros((3, 2)), np.zeros((2, 2)))
 
 
 @pytest.mark.parametrize("A, goal", [(A_RANDOM, np.zeros((5, 2))), (np.eye(2), RNG.standard_normal((5, 2)))])
@@ -82,16 +104,20 @@ def test_mpc_equals_lqr_when_the_box_is_inactive(A, goal):
     """With the DARE's cost-to-go as terminal cost, unconstrained MPC is LQR (when A z_g = z_g)."""
     m = model(A, B_RANDOM, box=100.0)
     z = RNG.standard_normal((5, 2))
-    np.testing.assert_allclose(MPC(m, horizon=5).act(z, goal), LQR(m).act(z, goal), atol=1e-3)
+    np.testing.assert_allclose(MPC(m, horizon=5, **box_of(m)).act(z, goal), LQR(m, **box_of(m)).act(z, goal), atol=1e-3)
+    K, S = latent_lqr(A, B_RANDOM, np.eye(2), 0.1 * np.eye(2))                  # the array core, the same numbers
+    problem = mpc_problem(A, B_RANDOM, np.eye(2), 0.1 * np.eye(2), S, 5, -100.0, 100.0, n=5)
+    np.testing.assert_allclose(mpc_actions(problem, z, goal), lqr_actions(K, z, goal, -100.0, 100.0), atol=1e-3)
 
 
 def test_mpc_respects_the_box_and_reuses_its_problem():
-    mpc = MPC(model(A_RANDOM, B_RANDOM, box=1.0), horizon=8)
+    m = model(A_RANDOM, B_RANDOM, box=1.0)
+    mpc = MPC(m, horizon=8, **box_of(m))
     z = 20 * RNG.standard_normal((4, 2))
     u = mpc.act(z, np.zeros((4, 2)))
     assert np.all(np.abs(u) <= 1.0 + 1e-9)
-    problem = mpc._problems[4][0]
+    problem = mpc.problem(4).problem
     mpc.act(z + 1, np.zeros((4, 2)))
-    assert mpc._problems[4][0] is problem and problem.is_dpp()
+    assert mpc.problem(4).problem is problem and problem.is_dpp()
     with pytest.raises(ValueError, match="horizon"):
         MPC(model(A_RANDOM, B_RANDOM), horizon=0)

@@ -9,7 +9,9 @@ from nbclient import NotebookClient
 from torch.distributions import MultivariateNormal, kl_divergence
 
 import tvad_mini as tv
-from tvad_mini import aliasing, checks, course
+from tvad_mini import aliasing, course
+from tvad_mini.course import (ps01_aliasing, ps02_vad_loss, ps03_inference_by_search, ps04_lqr_mpc,
+                              ps05_latent_analysis)
 from tvad_mini.__main__ import main
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -101,13 +103,13 @@ def observe_off_by_one(x, y):       # window one column too far left
 
 
 def test_observe_state_check():
-    assert checks.check_observe_state(lambda x, y: env.observe([[x, y]])[0]) > 0
-    with pytest.raises(checks.CheckFailed, match=r"observe_state\(0, 0\)|observe_state\(17, 8\)|entries differ"):
-        checks.check_observe_state(observe_swapped)
-    with pytest.raises(checks.CheckFailed, match="entries differ"):
-        checks.check_observe_state(observe_off_by_one)
-    with pytest.raises(checks.CheckFailed, match=r"shape \(12, 8\)"):
-        checks.check_observe_state(lambda x, y: env.observe([[x, y]])[0].T)
+    assert ps01_aliasing.check_observe_state(lambda x, y: env.observe([[x, y]])[0]) > 0
+    with pytest.raises(course.CheckFailed, match=r"observe_state\(0, 0\)|observe_state\(17, 8\)|entries differ"):
+        ps01_aliasing.check_observe_state(observe_swapped)
+    with pytest.raises(course.CheckFailed, match="entries differ"):
+        ps01_aliasing.check_observe_state(observe_off_by_one)
+    with pytest.raises(course.CheckFailed, match=r"shape \(12, 8\)"):
+        ps01_aliasing.check_observe_state(lambda x, y: env.observe([[x, y]])[0].T)
 
 
 def classes_by_pixel_count(obs):     # plausible but wrong: equal area is not equal imprint
@@ -116,13 +118,13 @@ def classes_by_pixel_count(obs):     # plausible but wrong: equal area is not eq
 
 
 def test_aliasing_classes_check():
-    assert checks.check_aliasing_classes(aliasing.aliasing_classes) == 3
-    with pytest.raises(checks.CheckFailed, match="have different observations but you put them in one class"):
-        checks.check_aliasing_classes(classes_by_pixel_count)
-    with pytest.raises(checks.CheckFailed, match="same observation but you put them in different classes"):
-        checks.check_aliasing_classes(lambda obs: [np.array([i]) for i in range(len(obs))])
-    with pytest.raises(checks.CheckFailed, match="is in no class"):
-        checks.check_aliasing_classes(lambda obs: aliasing.aliasing_classes(obs)[1:])
+    assert ps01_aliasing.check_aliasing_classes(aliasing.aliasing_classes) == 3
+    with pytest.raises(course.CheckFailed, match="have different observations but you put them in one class"):
+        ps01_aliasing.check_aliasing_classes(classes_by_pixel_count)
+    with pytest.raises(course.CheckFailed, match="same observation but you put them in different classes"):
+        ps01_aliasing.check_aliasing_classes(lambda obs: [np.array([i]) for i in range(len(obs))])
+    with pytest.raises(course.CheckFailed, match="is in no class"):
+        ps01_aliasing.check_aliasing_classes(lambda obs: aliasing.aliasing_classes(obs)[1:])
 
 
 def floor_without_actions(data, history):     # forgets that the action is an input too
@@ -136,52 +138,52 @@ def floor_without_actions(data, history):     # forgets that the action is an in
 
 
 def test_encoder_floor_check():
-    assert checks.check_encoder_floor(aliasing.encoder_floor) == 9
-    with pytest.raises(checks.CheckFailed, match=r"encoder_floor\(<3 trajectories of 6 steps>, 1\) is not right"):
-        checks.check_encoder_floor(floor_without_actions)
-    with pytest.raises(checks.CheckFailed, match="Hint: group the transitions"):   # all transitions, ignoring history
-        checks.check_encoder_floor(lambda data, k: aliasing.encoder_floor(data, 1))
+    assert ps01_aliasing.check_encoder_floor(aliasing.encoder_floor) == 9
+    with pytest.raises(course.CheckFailed, match=r"encoder_floor\(<3 trajectories of 6 steps>, 1\) is not right"):
+        ps01_aliasing.check_encoder_floor(floor_without_actions)
+    with pytest.raises(course.CheckFailed, match="Hint: group the transitions"):   # all transitions, ignoring history
+        ps01_aliasing.check_encoder_floor(lambda data, k: aliasing.encoder_floor(data, 1))
 
 
 # ---------------------------------------------------------------- problem set 02 checks
 
 def test_predicted_gaussian_check():
-    assert checks.check_predicted_gaussian(checks.reference_predicted_gaussian) == 8
-    with pytest.raises(checks.CheckFailed, match="cov_hat"):          # A^T Sigma A instead of A Sigma A^T
-        checks.check_predicted_gaussian(lambda A, B, m, v, u: (m @ A.T + u @ B.T, A.T @ torch.diag_embed(v) @ A))
-    with pytest.raises(checks.CheckFailed, match="mean_hat"):         # A z without transposing for row vectors
-        checks.check_predicted_gaussian(lambda A, B, m, v, u: (m @ A + u @ B.T, A @ torch.diag_embed(v) @ A.T))
-    with pytest.raises(checks.CheckFailed, match="return a tuple"):
-        checks.check_predicted_gaussian(lambda A, B, m, v, u: m)
+    assert ps02_vad_loss.check_predicted_gaussian(ps02_vad_loss.reference_predicted_gaussian) == 8
+    with pytest.raises(course.CheckFailed, match="cov_hat"):          # A^T Sigma A instead of A Sigma A^T
+        ps02_vad_loss.check_predicted_gaussian(lambda A, B, m, v, u: (m @ A.T + u @ B.T, A.T @ torch.diag_embed(v) @ A))
+    with pytest.raises(course.CheckFailed, match="mean_hat"):         # A z without transposing for row vectors
+        ps02_vad_loss.check_predicted_gaussian(lambda A, B, m, v, u: (m @ A + u @ B.T, A @ torch.diag_embed(v) @ A.T))
+    with pytest.raises(course.CheckFailed, match="return a tuple"):
+        ps02_vad_loss.check_predicted_gaussian(lambda A, B, m, v, u: m)
 
 
 def test_gaussian_kl_check():
     def kl(mp, cp, mq, cq):
         return kl_divergence(MultivariateNormal(mp, cp), MultivariateNormal(mq, cq))
-    assert checks.check_gaussian_kl(kl) == 5
-    with pytest.raises(checks.CheckFailed, match="gaussian_kl"):       # the KL the wrong way round
-        checks.check_gaussian_kl(lambda mp, cp, mq, cq: kl(mq, cq, mp, cp))
-    with pytest.raises(checks.CheckFailed, match="Hint: KL"):          # forgets the log-determinants
-        checks.check_gaussian_kl(lambda mp, cp, mq, cq: kl(mp, cp, mq, cq) - 0.5 * (torch.logdet(cq) - torch.logdet(cp)))
+    assert ps02_vad_loss.check_gaussian_kl(kl) == 5
+    with pytest.raises(course.CheckFailed, match="gaussian_kl"):       # the KL the wrong way round
+        ps02_vad_loss.check_gaussian_kl(lambda mp, cp, mq, cq: kl(mq, cq, mp, cp))
+    with pytest.raises(course.CheckFailed, match="Hint: KL"):          # forgets the log-determinants
+        ps02_vad_loss.check_gaussian_kl(lambda mp, cp, mq, cq: kl(mp, cp, mq, cq) - 0.5 * (torch.logdet(cq) - torch.logdet(cp)))
 
 
 def test_vad_loss_terms_check():
-    assert checks.check_vad_loss_terms(checks.reference_vad_terms) == 4
+    assert ps02_vad_loss.check_vad_loss_terms(ps02_vad_loss.reference_vad_terms) == 4
 
     def reg_without_half(decoder, A, B, batch):
-        terms = checks.reference_vad_terms(decoder, A, B, batch)
+        terms = ps02_vad_loss.reference_vad_terms(decoder, A, B, batch)
         return {**terms, "reg": 2 * terms["reg"]}
 
     def pred_from_z_t(decoder, A, B, batch):       # predicts x_{t+1} from a sample of q_t, not of q_hat
-        return {**checks.reference_vad_terms(decoder, A, B, batch),
-                "pred": checks.reference_vad_terms(decoder, torch.eye(2, dtype=torch.float64), 0 * B, batch)["pred"]}
+        return {**ps02_vad_loss.reference_vad_terms(decoder, A, B, batch),
+                "pred": ps02_vad_loss.reference_vad_terms(decoder, torch.eye(2, dtype=torch.float64), 0 * B, batch)["pred"]}
 
-    with pytest.raises(checks.CheckFailed, match="the term 'reg' is off"):
-        checks.check_vad_loss_terms(reg_without_half)
-    with pytest.raises(checks.CheckFailed, match="the term 'pred' is off"):
-        checks.check_vad_loss_terms(pred_from_z_t)
-    with pytest.raises(checks.CheckFailed, match="return a dict"):
-        checks.check_vad_loss_terms(lambda *args: 0.0)
+    with pytest.raises(course.CheckFailed, match="the term 'reg' is off"):
+        ps02_vad_loss.check_vad_loss_terms(reg_without_half)
+    with pytest.raises(course.CheckFailed, match="the term 'pred' is off"):
+        ps02_vad_loss.check_vad_loss_terms(pred_from_z_t)
+    with pytest.raises(course.CheckFailed, match="return a dict"):
+        ps02_vad_loss.check_vad_loss_terms(lambda *args: 0.0)
 
 
 # ---------------------------------------------------------------- problem set 04 checks
@@ -192,35 +194,33 @@ def riccati(A, B, Q, R, S):
 
 def test_dare_iteration_check():
     import control
-    assert checks.check_dare_iteration(lambda A, B, Q, R: control.dare(A, B, Q, R)[0]) == 5
-    with pytest.raises(checks.CheckFailed, match="dare_iteration"):           # one step is not the fixed point
-        checks.check_dare_iteration(lambda A, B, Q, R: riccati(A, B, Q, R, Q))
-    with pytest.raises(checks.CheckFailed, match="Hint"):                    # control.dare's order mixed up: L is K
-        checks.check_dare_iteration(lambda A, B, Q, R: control.dare(A, B, Q, R)[2])
+    assert ps04_lqr_mpc.check_dare_iteration(lambda A, B, Q, R: control.dare(A, B, Q, R)[0]) == 5
+    with pytest.raises(course.CheckFailed, match="dare_iteration"):           # one step is not the fixed point
+        ps04_lqr_mpc.check_dare_iteration(lambda A, B, Q, R: riccati(A, B, Q, R, Q))
+    with pytest.raises(course.CheckFailed, match="Hint"):                    # control.dare's order mixed up: L is K
+        ps04_lqr_mpc.check_dare_iteration(lambda A, B, Q, R: control.dare(A, B, Q, R)[2])
 
 
 def test_lqr_step_check():
-    assert checks.check_lqr_step(lambda K, z, g, lo, hi: np.clip(-(z - g) @ K.T, lo, hi)) == 4
-    with pytest.raises(checks.CheckFailed, match="entries differ"):           # forgets the box
-        checks.check_lqr_step(lambda K, z, g, lo, hi: -(z - g) @ K.T)
-    with pytest.raises(checks.CheckFailed, match="entries differ"):           # K applied the wrong way round
-        checks.check_lqr_step(lambda K, z, g, lo, hi: np.clip(-(z - g) @ K, lo, hi))
+    assert ps04_lqr_mpc.check_lqr_step(lambda K, z, g, lo, hi: np.clip(-(z - g) @ K.T, lo, hi)) == 4
+    with pytest.raises(course.CheckFailed, match="entries differ"):           # forgets the box
+        ps04_lqr_mpc.check_lqr_step(lambda K, z, g, lo, hi: -(z - g) @ K.T)
+    with pytest.raises(course.CheckFailed, match="entries differ"):           # K applied the wrong way round
+        ps04_lqr_mpc.check_lqr_step(lambda K, z, g, lo, hi: np.clip(-(z - g) @ K, lo, hi))
 
 
 def test_mpc_action_check():
-    from types import SimpleNamespace
-
-    from tvad_mini.control import LQR, MPC
+    from tvad_mini.control import latent_lqr, lqr_actions, mpc_actions, mpc_problem
 
     def library(A, B, Q, R, S, z0, goal, horizon, lo, hi):
-        return MPC(SimpleNamespace(A=A, B=B, action_low=lo, action_high=hi), horizon=horizon, Q=Q, R=R).act(z0[None], goal[None])[0]
+        return mpc_actions(mpc_problem(A, B, Q, R, S, horizon, lo, hi), z0[None], goal[None])[0]
 
     def unconstrained(A, B, Q, R, S, z0, goal, horizon, lo, hi):     # no box: plain LQR
-        return LQR(SimpleNamespace(A=A, B=B, action_low=-1e9, action_high=1e9), Q=Q, R=R).act(z0[None], goal[None])[0]
+        return lqr_actions(latent_lqr(A, B, Q, R)[0], z0[None], goal[None], -1e9, 1e9)[0]
 
-    assert checks.check_mpc_action(library) == 3
-    with pytest.raises(checks.CheckFailed, match="mpc_action"):
-        checks.check_mpc_action(unconstrained)
+    assert ps04_lqr_mpc.check_mpc_action(library) == 3
+    with pytest.raises(course.CheckFailed, match="mpc_action"):
+        ps04_lqr_mpc.check_mpc_action(unconstrained)
 
 
 # ---------------------------------------------------------------- problem set 03 checks
@@ -231,11 +231,11 @@ def bce_losses(decoder, z, obs):
 
 
 def test_candidate_losses_check():
-    assert checks.check_candidate_losses(lambda d, z, obs: bce_losses(d, z, obs).sum((-2, -1))) == 3
-    with pytest.raises(checks.CheckFailed, match="entries differ"):      # the mean over pixels, not the sum
-        checks.check_candidate_losses(lambda d, z, obs: bce_losses(d, z, obs).mean((-2, -1)))
-    with pytest.raises(checks.CheckFailed, match="entries differ"):      # BCE on logits as if they were probabilities
-        checks.check_candidate_losses(lambda d, z, obs: ((d(z) - obs[:, None]) ** 2).sum((-2, -1)))
+    assert ps03_inference_by_search.check_candidate_losses(lambda d, z, obs: bce_losses(d, z, obs).sum((-2, -1))) == 3
+    with pytest.raises(course.CheckFailed, match="entries differ"):      # the mean over pixels, not the sum
+        ps03_inference_by_search.check_candidate_losses(lambda d, z, obs: bce_losses(d, z, obs).mean((-2, -1)))
+    with pytest.raises(course.CheckFailed, match="entries differ"):      # BCE on logits as if they were probabilities
+        ps03_inference_by_search.check_candidate_losses(lambda d, z, obs: ((d(z) - obs[:, None]) ** 2).sum((-2, -1)))
 
 
 def adam_search(decoder, z0, obs, steps, lr, reduce=torch.sum, optimizer=torch.optim.Adam):
@@ -249,52 +249,52 @@ def adam_search(decoder, z0, obs, steps, lr, reduce=torch.sum, optimizer=torch.o
 
 
 def test_search_check():
-    assert checks.check_search(adam_search) == 3
-    with pytest.raises(checks.CheckFailed, match="Hint: one torch.optim.Adam"):   # plain gradient descent
-        checks.check_search(lambda *a: adam_search(*a, optimizer=torch.optim.SGD))
-    with pytest.raises(checks.CheckFailed, match="search"):                       # one step too few
-        checks.check_search(lambda d, z, obs, steps, lr: adam_search(d, z, obs, max(steps - 1, 0), lr))
+    assert ps03_inference_by_search.check_search(adam_search) == 3
+    with pytest.raises(course.CheckFailed, match="Hint: one torch.optim.Adam"):   # plain gradient descent
+        ps03_inference_by_search.check_search(lambda *a: adam_search(*a, optimizer=torch.optim.SGD))
+    with pytest.raises(course.CheckFailed, match="search"):                       # one step too few
+        ps03_inference_by_search.check_search(lambda d, z, obs, steps, lr: adam_search(d, z, obs, max(steps - 1, 0), lr))
 
 
 def test_nearest_entries_check():
     def nearest(train_obs, obs, n):
-        return checks.reference_nearest_entries(train_obs, obs, n)
-    assert checks.check_nearest_entries(nearest) == 3
+        return ps03_inference_by_search.reference_nearest_entries(train_obs, obs, n)
+    assert ps03_inference_by_search.check_nearest_entries(nearest) == 3
     # ties broken differently (the last of the equally near entries) are also right
-    assert checks.check_nearest_entries(
+    assert ps03_inference_by_search.check_nearest_entries(
         lambda tr, obs, n: torch.cdist(obs.flatten(1), tr.flatten(1)).flip(1).topk(n, dim=1, largest=False).indices
         .neg().add(len(tr) - 1)) == 3
-    with pytest.raises(checks.CheckFailed, match="not right"):                    # the farthest instead
-        checks.check_nearest_entries(lambda tr, obs, n: torch.cdist(obs.flatten(1), tr.flatten(1)).topk(n, dim=1).indices)
-    with pytest.raises(checks.CheckFailed, match="same entry twice"):
-        checks.check_nearest_entries(lambda tr, obs, n: nearest(tr, obs, 1).repeat(1, n))
-    with pytest.raises(checks.CheckFailed, match="shape"):
-        checks.check_nearest_entries(lambda tr, obs, n: nearest(tr, obs, n).T)
+    with pytest.raises(course.CheckFailed, match="not right"):                    # the farthest instead
+        ps03_inference_by_search.check_nearest_entries(lambda tr, obs, n: torch.cdist(obs.flatten(1), tr.flatten(1)).topk(n, dim=1).indices)
+    with pytest.raises(course.CheckFailed, match="same entry twice"):
+        ps03_inference_by_search.check_nearest_entries(lambda tr, obs, n: nearest(tr, obs, 1).repeat(1, n))
+    with pytest.raises(course.CheckFailed, match="shape"):
+        ps03_inference_by_search.check_nearest_entries(lambda tr, obs, n: nearest(tr, obs, n).T)
 
 
 # ---------------------------------------------------------------- problem set 05 checks
 
 def test_noise_start_check():
-    assert checks.check_noise_start(lambda c, z, level, eps: z + level * c.std(0) * eps) == 3
-    with pytest.raises(checks.CheckFailed, match="dispersion"):                   # one scale for all dimensions
-        checks.check_noise_start(lambda c, z, level, eps: z + level * c.std() * eps)
-    with pytest.raises(checks.CheckFailed, match="noise_start"):                  # noise not scaled at all
-        checks.check_noise_start(lambda c, z, level, eps: z + level * eps)
+    assert ps05_latent_analysis.check_noise_start(lambda c, z, level, eps: z + level * c.std(0) * eps) == 3
+    with pytest.raises(course.CheckFailed, match="dispersion"):                   # one scale for all dimensions
+        ps05_latent_analysis.check_noise_start(lambda c, z, level, eps: z + level * c.std() * eps)
+    with pytest.raises(course.CheckFailed, match="noise_start"):                  # noise not scaled at all
+        ps05_latent_analysis.check_noise_start(lambda c, z, level, eps: z + level * eps)
 
 
 def test_neighbour_preservation_check():
     from tvad_mini.analysis import neighbour_preservation
-    assert checks.check_neighbour_preservation(lambda s, z, k: neighbour_preservation(s, z, k, n_points=None)) == 4
-    with pytest.raises(checks.CheckFailed, match="k nearest OTHER points"):       # counts each point as its own neighbour
+    assert ps05_latent_analysis.check_neighbour_preservation(lambda s, z, k: neighbour_preservation(s, z, k, n_points=None)) == 4
+    with pytest.raises(course.CheckFailed, match="k nearest OTHER points"):       # counts each point as its own neighbour
         def with_self(s, z, k):
             knn = lambda x: np.argsort(np.linalg.norm(x[:, None] - x[None], axis=-1), axis=1)[:, :k]  # noqa: E731
             return float(np.mean([len(set(a) & set(b)) for a, b in zip(knn(s), knn(z))]) / k)
-        checks.check_neighbour_preservation(with_self)
+        ps05_latent_analysis.check_neighbour_preservation(with_self)
 
 
 def test_median_time_check():
     from tvad_mini.analysis import median_time
-    assert checks.check_median_time(lambda fn, r, clock: median_time(fn, r, clock=clock)[0]) == 3
+    assert ps05_latent_analysis.check_median_time(lambda fn, r, clock: median_time(fn, r, clock=clock)[0]) == 3
 
     def no_warm_up(fn, repeats, clock):
         times = []
@@ -309,7 +309,7 @@ def test_median_time_check():
             fn()
         return (clock() - start) / repeats
 
-    with pytest.raises(checks.CheckFailed, match="warm-up"):
-        checks.check_median_time(no_warm_up)
-    with pytest.raises(checks.CheckFailed, match="median_time"):
-        checks.check_median_time(mean_not_median)
+    with pytest.raises(course.CheckFailed, match="warm-up"):
+        ps05_latent_analysis.check_median_time(no_warm_up)
+    with pytest.raises(course.CheckFailed, match="median_time"):
+        ps05_latent_analysis.check_median_time(mean_not_median)

@@ -4,9 +4,11 @@ import pytest
 import torch
 
 import tvad_mini as tv
-from tvad_mini.evaluate import error_table, prediction_errors
-from tvad_mini.inference import LatentTracker, embed_search
+from tvad_mini.evaluate import prediction_errors
 from tvad_mini.models import make_model
+from tvad_mini.models.search import EMBED_SEARCH, SearchConfig
+from tvad_mini.tables import error_table
+from tvad_mini.tracking import LatentTracker
 from tvad_mini.train import train
 
 
@@ -32,7 +34,7 @@ def test_search_recovers_codebook_latent(ad):
     assert len(usable) > 0, "training fitted no unaliased entry"
     i = usable[0]
     z_true = codebook[i]
-    z = ad.embed(obs[i:i + 1], seed=1)[0]
+    z = ad.embed(obs[i:i + 1], EMBED_SEARCH.replace(seed=1))[0]
     spread = ad.codebook.mean.detach().std(0).norm()
     assert torch.norm(z - z_true) < 0.1 * spread
     assert torch.equal(ad.decode(z[None])[0] > 0.5, obs[i] > 0.5)
@@ -40,20 +42,21 @@ def test_search_recovers_codebook_latent(ad):
 
 def test_search_shapes_and_determinism(ad, env):
     obs = env.observe(env.all_states()[:5])
-    best, candidates, losses = embed_search(ad, obs, n_candidates=12, n_top=4, steps=5, seed=7)
+    config = SearchConfig(n_candidates=12, n_top=4, steps=5, seed=7)
+    best, candidates, losses = ad.search(obs, config)
     assert best.shape == (5, 2) and candidates.shape == (5, 12, 2) and losses.shape == (5, 12)
-    again = embed_search(ad, obs, n_candidates=12, n_top=4, steps=5, seed=7)
+    again = ad.search(obs, config)
     assert torch.equal(candidates, again[1])
     assert torch.equal(best, candidates[torch.arange(5), losses.argmin(1)])
     with pytest.raises(ValueError, match="n_candidate"):
-        embed_search(ad, obs, n_candidate=3)
+        SearchConfig.make(n_candidate=3)
 
 
 def test_tracker_shapes_batching_and_seed(ad, data):
     obs, actions = data.obs[:3], data.actions[:3]
     runs = []
     for _ in range(2):
-        tracker = LatentTracker(ad, n_candidates=16, seed=4, steps=5)
+        tracker = LatentTracker(ad, n_candidates=16, seed=4, search=SearchConfig(steps=5))
         zs = [tracker.reset(obs[:, 0])]
         assert tracker.candidates.shape == (3, 16, 2)
         for t in range(3):
@@ -91,9 +94,9 @@ def test_prediction_errors_and_table(ad, env, data):
 
 
 def test_initial_candidates_spread_over_matching_entries(ad):
-    from tvad_mini.inference import matching_entries, spread_entries
+    from tvad_mini.models.search import matching_entries, spread_entries
     obs = ad.train_obs[:3]
-    match = matching_entries(ad, obs)
+    match = matching_entries(ad.codebook, obs)
     assert match[torch.arange(3), torch.arange(3)].all()            # each entry matches its own obs
     assert torch.equal(match, (ad.train_obs.flatten(1)[None] == obs.flatten(1)[:, None]).all(-1))
     gen = torch.Generator().manual_seed(0)
@@ -104,31 +107,34 @@ def test_initial_candidates_spread_over_matching_entries(ad):
         assert len(set(picks[0, :min(4, n_match)].tolist())) == min(4, n_match)   # distinct while possible
 
 
-def test_tracker_options_and_resampling(ad, data):
-    obs, actions = data.obs[:3], data.actions[:3]
-    for options in [{"selection": "predicted"}, {"resample": 0.25, "update_steps": 2}]:
-        tracker = LatentTracker(ad, n_candidates=8, seed=1, steps=3, **options)
-        tracker.reset(obs[:, 0])
-        z = tracker.update(actions[:, 0], obs[:, 1])
-        assert z.shape == (3, 2) and tracker.candidates.shape == (3, 8, 2) and torch.isfinite(tracker.losses).all()
-    with pytest.raises(ValueError, match="selection"):
-        LatentTracker(ad, selection="best")
-    with pytest.raises(ValueError, match="unknown search option"):
-        LatentTracker(ad, update_step=3)
+@pytest.mark.parametrize("arguments, name", [
+    ({"n_candidates": 0}, "n_candidates"), ({"n_candidates": -4}, "n_candidates"), ({"n_candidates": 2.5}, "n_candidates"),
+    ({"update_steps": -1}, "update_steps"), ({"process_noise": float("nan")}, "process_noise"),
+    ({"update_lr": 0.0}, "update_lr"), ({"seed": -1}, "seed"),
+])
+def test_tracker_refuses_bad_arguments(ad, arguments, name):
+    with pytest.raises(ValueError, match=name):
+        LatentTracker(ad, **arguments)
+
+
+@pytest.mark.parametrize("options, name", [({"steps": -1}, "steps"), ({"lr": -0.1}, "lr"), ({"n_top": -1}, "n_top"),
+                                           ({"noise": float("nan")}, "noise"), ({"tol": -1.0}, "tol")])
+def test_search_config_refuses_bad_values(options, name):
+    with pytest.raises(ValueError, match=name):
+        SearchConfig(**options)
 
 
 def test_tracking_hits_on_aliased_starts(ad, env, data):
     from tvad_mini.aliasing import aliased_in_world
-    from tvad_mini.evaluate import tracking_accuracy, tracking_hits
+    from tvad_mini.evaluate import tracking_hits
     start = aliased_in_world(env, data.obs[:, 0])
     world = env.observe(env.all_states())
     expected = tv.aliasing.aliased_mask(world)[data.states[:, 0, 0] * 9 + data.states[:, 0, 1]]
     assert np.array_equal(start, expected)
-    hit, index = tracking_hits(ad, data, n_actions=2, n_candidates=8, steps=3)
+    hit, index = tracking_hits(env, ad, data, n_actions=2, n_candidates=8, search=SearchConfig(steps=3))
     assert np.array_equal(index, np.flatnonzero(start)) and hit.dtype == bool and hit.shape == index.shape
-    assert tracking_accuracy(ad, data, n_actions=2, n_candidates=8, steps=3) == hit.mean()
     with pytest.raises(ValueError, match="n_actions"):
-        tracking_hits(ad, data, n_actions=data.horizon)
+        tracking_hits(env, ad, data, n_actions=data.horizon)
 
 
 def test_true_state_hits_counts_the_entries_of_the_true_state(ad, env, data):
@@ -154,11 +160,11 @@ def test_true_state_hits_counts_the_entries_of_the_true_state(ad, env, data):
 
 
 def test_refine_stops_when_converged(ad):
-    from tvad_mini.inference import refine
-    obs = torch.as_tensor(ad.train_obs[:3])
+    from tvad_mini.models.search import refine
+    obs, decoder = torch.as_tensor(ad.train_obs[:3]), ad.decoder
     z0 = torch.randn(3, 5, 2, generator=torch.Generator().manual_seed(0))
-    full = refine(ad, z0, obs, 20, 0.1)
-    assert torch.equal(refine(ad, z0, obs, 20, 0.1, tol=0.0), full)             # tol 0: every step
+    full = refine(decoder, z0, obs, 20, 0.1)
+    assert torch.equal(refine(decoder, z0, obs, 20, 0.1, tol=0.0), full)             # tol 0: every step
     # an enormous tolerance counts every step as converged: it stops after `patience` steps
-    assert torch.equal(refine(ad, z0, obs, 20, 0.1, tol=1e9, patience=2), refine(ad, z0, obs, 2, 0.1))
-    assert not torch.equal(refine(ad, z0, obs, 2, 0.1), full)
+    assert torch.equal(refine(decoder, z0, obs, 20, 0.1, tol=1e9, patience=2), refine(decoder, z0, obs, 2, 0.1))
+    assert not torch.equal(refine(decoder, z0, obs, 2, 0.1), full)

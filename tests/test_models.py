@@ -7,10 +7,15 @@ from torch.distributions import Independent, MultivariateNormal, Normal, kl_dive
 import tvad_mini as tv
 from tvad_mini.models import load_model, make_model
 from tvad_mini.models.decoder import Decoder
-from tvad_mini.models.loss import diag_gaussian, loss_terms, propagated_diag_kl, standard_normal_kl
+from tvad_mini.models.loss import loss_terms, propagated_diag_kl, standard_normal_kl
 from tvad_mini.train import train
 
 KINDS = ["ae", "e2c", "ad", "vad"]
+
+
+def diag_gaussian(mean, log_var):
+    """N(mean, diag(exp(log_var))) as a torch.distributions MultivariateNormal."""
+    return MultivariateNormal(mean, scale_tril=torch.diag_embed(torch.exp(0.5 * log_var)))
 
 
 @pytest.fixture(scope="module")
@@ -30,7 +35,7 @@ def trained(env, data):
 @pytest.mark.parametrize("kind", KINDS)
 def test_shapes(kind, env, trained):
     model = trained[kind]
-    assert model.kind == kind and model.config["latent_dim"] == env.action_dim == 2
+    assert model.kind == kind and model.config.latent_dim == env.action_dim == 2
     assert model.A.shape == (2, 2) and model.B.shape == (2, 2)
     probs = model.decode(np.zeros((3, 2)))
     assert probs.shape == (3, 8, 12) and torch.all((probs >= 0) & (probs <= 1))
@@ -38,10 +43,10 @@ def test_shapes(kind, env, trained):
     assert model.embed(torch.zeros(1, 8, 12)).shape == (1, 2)
 
 
-def test_conv_decoder_for_images():
+def test_decoder_for_images():
     decoder = Decoder(2, (2, 25, 20), hidden=16)
     assert decoder(torch.zeros(3, 2)).shape == (3, 2, 25, 20)
-    assert isinstance(Decoder(2, (8, 12)).net, torch.nn.Sequential)
+    assert decoder(torch.zeros(4, 3, 2)).shape == (4, 3, 2, 25, 20)
 
 
 def test_make_model_errors(env):
@@ -51,6 +56,21 @@ def test_make_model_errors(env):
         make_model("ae", env, widht=3)
     with pytest.raises(ValueError, match="init_log_var"):
         make_model("ad", env, init_log_var=-3.0)
+
+
+@pytest.mark.parametrize("config, name", [({"latent_dim": 2.5}, "latent_dim"), ({"layers": -1}, "layers"),
+                                          ({"hidden": 0}, "hidden"), ({"init_log_var": float("nan")}, "init_log_var"),
+                                          ({"codebook_init_scale": -1.0}, "codebook_init_scale")])
+def test_make_model_refuses_bad_values(env, config, name):
+    with pytest.raises(ValueError, match=name):
+        make_model("vad", env, **config)
+
+
+def test_model_records_its_world(env):
+    model = make_model("ad", env)
+    assert model.world.obs_shape == env.obs_shape and model.world.name == "moving_block"
+    np.testing.assert_array_equal(model.action_low, env.action_low)
+    np.testing.assert_array_equal(model.action_high, env.action_high)
 
 
 @pytest.mark.parametrize("kind", KINDS)
@@ -159,3 +179,37 @@ def test_load_rejects_corrupt_and_foreign_files(tmp_path, trained):
     for name in ["random.pt", "foreign.pt", "cut.pt"]:
         with pytest.raises(ValueError, match="model file"):
             load_model(tmp_path / name)
+    with pytest.raises(FileNotFoundError):
+        load_model(tmp_path / "missing.pt")
+
+
+def test_load_refuses_damaged_weights(tmp_path, trained):
+    """torch's zip reader does not check tensor bytes: the model file's checksum does."""
+    trained["vad"].save(tmp_path / "good.pt")
+    raw = bytearray((tmp_path / "good.pt").read_bytes())
+    weights = trained["vad"].decoder.net[0].weight.detach().numpy().tobytes()
+    at = bytes(raw).find(weights[:64])
+    assert at > 0
+    raw[at:at + 32] = bytes(b ^ 0xFF for b in raw[at:at + 32])
+    (tmp_path / "flipped.pt").write_bytes(bytes(raw))
+    with pytest.raises(ValueError, match="checksum"):
+        load_model(tmp_path / "flipped.pt")
+
+
+def test_save_leaves_no_temporary_file_and_usual_permissions(tmp_path, trained, monkeypatch):
+    import os
+    trained["ae"].save(tmp_path / "m.pt")
+    assert [p.name for p in tmp_path.iterdir()] == ["m.pt"]
+    umask = os.umask(0)
+    os.umask(umask)
+    assert (tmp_path / "m.pt").stat().st_mode & 0o777 == 0o666 & ~umask
+    before = (tmp_path / "m.pt").read_bytes()
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(torch, "save", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        trained["ae"].save(tmp_path / "m.pt")
+    assert [p.name for p in tmp_path.iterdir()] == ["m.pt"] and (tmp_path / "m.pt").read_bytes() == before
+    with pytest.raises(FileNotFoundError, match="missing"):
+        trained["ae"].save(tmp_path / "missing" / "m.pt")

@@ -4,7 +4,8 @@ import json
 import pytest
 
 from tvad_mini.__main__ import main
-from tvad_mini.reproduce import run, table1_markdown
+from tvad_mini.reproduce import run
+from tvad_mini.tables import table1
 
 
 def fake_results():
@@ -14,7 +15,7 @@ def fake_results():
 
 
 def test_table1_layout():
-    table = table1_markdown(fake_results()).splitlines()
+    table = table1(fake_results()).splitlines()
     assert table[0].startswith("| Method | LQR Pose Error Mean | LQR Std | Reconstruction Error | Prediction Error 1 step")
     assert table[2] == "| AE | 0.50 | 1.00 | 1.00e-03 | 2.00e-3 | 3.00e-3 | 4.00e-3 |"
     assert table[3].startswith("| VAD (ours) |")

@@ -5,7 +5,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import tvad_mini as tv  # noqa: E402
-from tvad_mini import widgets  # noqa: E402
+from tvad_mini import aliasing, viz, widgets  # noqa: E402
 
 
 def test_show_aliasing_finds_every_alias():
@@ -30,7 +30,7 @@ def test_explorer_redraws_on_slider_change(capsys):
 
 def test_aliased_with_excludes_itself():
     env = tv.make_env("moving_block")
-    states = widgets.aliased_with(env, np.array([0, 0]))
+    states = aliasing.aliased_with(env, np.array([0, 0]))
     assert len(states) == 35 and not (states == [0, 0]).all(axis=1).any()
 
 
@@ -40,7 +40,7 @@ def test_control_explorer_callbacks(capsys):
     tv.train(model, tv.collect(env, 20, 6, seed=0), seed=0, progress=False, steps=20)
     trial = widgets.controlled_trial(env, model, (15, 5), (5, 0), q1=2.0, q2=0.5, r=0.1, controller="mpc", steps=3)
     assert trial["states"].shape == (1, 4, 2) and trial["error"] == env.pose_error(trial["states"][:, -1], [[5, 0]])[0]
-    fig = widgets.show_controlled_step(env, model, trial, step=3, goal=(5, 0))
+    fig = viz.plot_controlled_step(env, model, trial, step=3, goal=(5, 0))
     assert len(fig.axes) == 2
     plt.close(fig)
     box = widgets.control_explorer(env, model)
@@ -59,7 +59,7 @@ def test_tracking_explorer_callbacks():
     assert track["candidates"].shape == (7, 8, 2) and track["chosen"].shape == (7, 2)
     assert track["predicted"].shape == (6, 8, 12)
     for t in (0, 6):
-        plt.close(widgets.show_tracking_step(env, model, track, t))
+        plt.close(viz.plot_tracking_step(env, model, track, t))
     box = widgets.tracking_explorer(env, model, data, index=1)
     box.children[0].value = 2
     plt.close("all")

@@ -7,7 +7,6 @@ smallest one-step prediction error any predictor of x_{t+1} from its inputs can 
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from .data import Trajectories
 
@@ -59,32 +58,18 @@ def aliased_in_world(env, obs) -> np.ndarray:
     return counts[ids[len(world):]] > 1
 
 
+def aliased_with(env, state) -> np.ndarray:
+    """Every other state of the discrete world `env` whose observation equals that of
+    `state` (state_dim,), (m, state_dim)."""
+    states = env.all_states()
+    same = np.all((env.observe(states) == env.observe(np.atleast_2d(state))).reshape(len(states), -1), axis=1)
+    same &= np.any(states != np.asarray(state), axis=1)
+    return states[same]
+
+
 def aliased_fraction(obs) -> float:
     """Fraction of items whose observation is shared with another item."""
     return float(aliased_mask(obs).mean())
-
-
-def aliased_pairs(states, obs, eps: float, min_pose_distance: float, pose_error=None) -> np.ndarray:
-    """Tolerance aliasing for continuous worlds.
-
-    Pairs (i, j), i < j, whose observations differ by at most `eps` in root-mean-square over
-    pixels while their poses differ by more than `min_pose_distance`.
-    states: (n, ds); obs: (n, *obs_shape); pose_error(a, b) -> (m,) defaults to the Euclidean
-    distance. Returns (m, 2) int64.
-    """
-    states, flat = np.asarray(states, dtype=np.float64), _rows(obs)
-    if len(states) != len(flat):
-        raise ValueError(f"states and obs must have the same length, got {len(states)} and {len(flat)}")
-    if eps < 0 or min_pose_distance < 0:
-        raise ValueError("eps and min_pose_distance must be >= 0")
-    pairs = cKDTree(flat).query_pairs(eps * np.sqrt(flat.shape[1]), output_type="ndarray")
-    pairs = pairs.reshape(-1, 2).astype(np.int64)
-    if pose_error is None:
-        dist = np.linalg.norm(states[pairs[:, 0]] - states[pairs[:, 1]], axis=1)
-    else:
-        dist = np.asarray(pose_error(states[pairs[:, 0]], states[pairs[:, 1]]))
-    pairs = pairs[dist > min_pose_distance]
-    return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
 
 
 def encoder_floor(data: Trajectories, history: int = 1, first_step: int | None = None) -> float:

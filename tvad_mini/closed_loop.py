@@ -6,7 +6,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .aliasing import aliased_mask
-from .inference import LatentTracker
+from .tracking import TRACKER_SEARCH, LatentTracker
 
 
 @dataclass(frozen=True)
@@ -30,7 +30,7 @@ class ClosedLoopResult:
 
 
 def closed_loop(env, model, controller, start_states, goal_states, steps: int = 10, seed: int = 0,
-                n_candidates: int = 64) -> ClosedLoopResult:
+                n_candidates: int = TRACKER_SEARCH.n_candidates) -> ClosedLoopResult:
     """Drive every start state towards its goal for `steps` steps, all trials at once.
 
     The goal latent is inferred from the goal observation; the current latent comes from a

@@ -1,14 +1,13 @@
 """Random-action trajectories of a world, and their storage as .npz files."""
 from __future__ import annotations
 
-import os
-import tempfile
 import zipfile
 from dataclasses import dataclass
 
 import numpy as np
 
 from .envs.base import Env, as_rng
+from .files import atomic_write
 
 
 @dataclass(frozen=True)
@@ -58,19 +57,18 @@ class Trajectories:
         return self[order[n_test:]], self[order[:n_test]]
 
     def save(self, path) -> None:
-        """Write an .npz file atomically (a temporary file renamed into place)."""
-        path = os.fspath(path)
-        folder = os.path.dirname(os.path.abspath(path))
-        with tempfile.NamedTemporaryFile(dir=folder, suffix=".npz", delete=False) as tmp:
-            np.savez_compressed(tmp, states=self.states, obs=self.obs, actions=self.actions)
-        os.replace(tmp.name, path)
+        """Write an .npz file atomically (files.atomic_write)."""
+        with atomic_write(path) as file:
+            np.savez_compressed(file, states=self.states, obs=self.obs, actions=self.actions)
 
     @classmethod
     def load(cls, path) -> "Trajectories":
-        """Read a file written by `save`; ValueError if it is not one."""
+        """Read a file written by `save`; FileNotFoundError if missing, ValueError if it is not one."""
         try:
             with np.load(path, allow_pickle=False) as f:
                 arrays = {name: f[name] for name in f.files}
+        except FileNotFoundError:
+            raise
         except (OSError, EOFError, ValueError, zipfile.BadZipFile) as err:
             raise ValueError(f"{path} is not a readable Trajectories file: {err}") from err
         missing = {"states", "obs", "actions"} - set(arrays)

@@ -11,22 +11,9 @@ import torch
 
 from .aliasing import aliased_in_world
 from .data import Trajectories
-from .envs import make_env
-from .inference import LatentTracker
 from .models.latent_models import LatentModel
+from .tracking import TRACKER_SEARCH, LatentTracker
 from .train import same_obs
-
-NAMES = {"ae": "AE", "e2c": "E2C", "ad": "AD", "vad": "VAD (ours)"}
-
-
-@torch.no_grad()
-def rollout(model: LatentModel, z: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
-    """z (..., n_z), actions (..., h, n_u) -> latents after 1..h steps of (A, B), (..., h, n_z)."""
-    out = []
-    for j in range(actions.shape[-2]):
-        z = model.dynamics(z, actions[..., j, :])
-        out.append(z)
-    return torch.stack(out, dim=-2)
 
 
 @torch.no_grad()
@@ -44,7 +31,7 @@ def prediction_errors(model: LatentModel, test_data: Trajectories, horizons=(1, 
     for h in horizons:
         starts = t1 - h                                                   # t = 0 .. T - h
         steps = torch.arange(starts)[:, None] + torch.arange(h)           # (starts, h)
-        z_h = rollout(model, z[:, :starts], actions[:, steps])[..., -1, :]
+        z_h = model.dynamics.rollout(z[:, :starts], actions[:, steps])[..., -1, :]
         errors[h] = mse(model, z_h, obs[:, h:])
     return errors
 
@@ -62,29 +49,22 @@ def mse(model: LatentModel, z: torch.Tensor, target: torch.Tensor) -> float:
     return float(torch.mean((probs - target.reshape(probs.shape)) ** 2))
 
 
-def error_table(results: dict) -> str:
-    """Markdown table, one row per model kind: {kind: prediction_errors(...)} -> str."""
-    horizons = [h for h in next(iter(results.values())) if h != "reconstruction"]
-    head = "| Method | Reconstruction Error | " + " | ".join(f"Prediction Error {h} step" for h in horizons) + " |"
-    rule = "|---" * (2 + len(horizons)) + "|"
-    rows = [f"| {NAMES.get(kind, kind)} | " + " | ".join(f"{errors[key]:.3e}" for key in ["reconstruction", *horizons])
-            + " |" for kind, errors in results.items()]
-    return "\n".join([head, rule, *rows])
-
-
 @torch.no_grad()
-def tracking_hits(model: LatentModel, test_data: Trajectories, n_actions: int = 3, n_candidates: int = 64,
-                  seed: int = 0, **tracker_options) -> tuple[np.ndarray, np.ndarray]:
-    """Track every test trajectory whose start is aliased for `n_actions` actions, then predict.
+def tracking_hits(env, model: LatentModel, test_data: Trajectories, n_actions: int = 3,
+                  n_candidates: int = TRACKER_SEARCH.n_candidates, seed: int = 0, **tracker_options
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Track every test trajectory whose start is aliased in the discrete world `env` for
+    `n_actions` actions, then predict.
 
     tracker.reset(x_0), tracker.update(u_t, x_{t+1}) for t < n_actions, then the selected
     latent is rolled one step with u_{n_actions}, decoded and thresholded at 0.5. Returns
     (hit (M,) bool: the prediction equals x_{n_actions + 1} in every pixel, index (M,) int64:
-    the trajectories used). All M trajectories are tracked in one batch.
+    the trajectories used). All M trajectories are tracked in one batch; tracker_options are
+    LatentTracker's other arguments.
     """
     if n_actions + 1 > test_data.horizon:
         raise ValueError(f"n_actions + 1 must be <= the test horizon {test_data.horizon}, got {n_actions + 1}")
-    index = np.flatnonzero(aliased_in_world(make_env(model.env_name), test_data.obs[:, 0]))
+    index = np.flatnonzero(aliased_in_world(env, test_data.obs[:, 0]))
     obs = torch.as_tensor(test_data.obs[index], dtype=torch.float32)
     actions = torch.as_tensor(test_data.actions[index], dtype=torch.float32)
     tracker = LatentTracker(model, n_candidates=n_candidates, seed=seed, **tracker_options)
@@ -93,13 +73,6 @@ def tracking_hits(model: LatentModel, test_data: Trajectories, n_actions: int = 
         z = tracker.update(actions[:, t], obs[:, t + 1])
     hit = decodes_exactly(model, model.dynamics(z, actions[:, n_actions]), obs[:, n_actions + 1])
     return hit.numpy(), index
-
-
-def tracking_accuracy(model: LatentModel, test_data: Trajectories, n_actions: int = 3, n_candidates: int = 64,
-                      seed: int = 0, **tracker_options) -> float:
-    """Fraction of aliased-start test trajectories whose next observation after `n_actions`
-    tracked actions is predicted exactly (see tracking_hits)."""
-    return float(tracking_hits(model, test_data, n_actions, n_candidates, seed, **tracker_options)[0].mean())
 
 
 @torch.no_grad()
@@ -128,3 +101,8 @@ def true_state_hits(model: LatentModel, train_data: Trajectories, test_data: Tra
     right = decodes_exactly(model, model.dynamics(z, u), test_data.obs[index[rows], n_actions + 1]).numpy()
     counts = np.bincount(rows, minlength=len(index))
     return np.where(counts > 0, np.bincount(rows, weights=right, minlength=len(index)) / np.maximum(counts, 1), np.nan)
+
+
+def exact_fraction(model: LatentModel, z: torch.Tensor, obs) -> float:
+    """Fraction of rows whose decoding z (B, n_z), thresholded at 0.5, equals obs (B, *obs_shape)."""
+    return float(decodes_exactly(model, z, obs).float().mean())

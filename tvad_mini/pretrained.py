@@ -12,17 +12,18 @@ import json
 import os
 from pathlib import Path
 
-from .cache import cache_dir
 from .data import Trajectories, collect
 from .envs import make_env
-from .models.latent_models import LatentModel, make_model
-from .models.storage import load_model
-from .train import train
+from .files import cache_dir
+from .models.latent_models import LatentModel, load_model, make_model
+from .train import TrainConfig, train
+from .version import __version__
 
 DATA = {"train": {"n_traj": 500, "horizon": 20, "seed": 0}, "test": {"n_traj": 500, "horizon": 20, "seed": 1}}
 ENCODER_TRAINING = {"steps": 1000, "lr": 3e-3}
 RECIPES = {
     "moving_block": {
+        "world": {"name": "moving_block", "settings": {}},
         "data": DATA,
         "models": {
             "ae": {"config": {}, "train": ENCODER_TRAINING},
@@ -44,26 +45,35 @@ RECIPES = {
 
 
 def recipe(task: str, kind: str) -> dict:
-    """The data, model config, training options and seed of `task` for model `kind`."""
+    """The world, data, model config, training options and seed of `task` for model `kind`."""
     if task not in RECIPES:
         raise ValueError(f"unknown task {task!r}; expected one of {sorted(RECIPES)}")
     models = RECIPES[task]["models"]
     if kind not in models:
         raise ValueError(f"unknown model kind {kind!r} for task {task!r}; expected one of {list(models)}")
-    return {"task": task, "kind": kind, "data": RECIPES[task]["data"], "seed": RECIPES[task]["seed"], **models[kind]}
+    task_recipe = RECIPES[task]
+    return {"task": task, "kind": kind, "world": task_recipe["world"], "data": task_recipe["data"],
+            "seed": task_recipe["seed"], **models[kind]}
+
+
+def recipe_env(task: str):
+    """The world every model of `task` is made for."""
+    if task not in RECIPES:
+        raise ValueError(f"unknown task {task!r}; expected one of {sorted(RECIPES)}")
+    world = RECIPES[task]["world"]
+    return make_env(world["name"], **world["settings"])
 
 
 def recipe_data(task: str) -> tuple[Trajectories, Trajectories]:
     """The (train, test) trajectories every model of `task` is trained and evaluated on."""
     if task not in RECIPES:
         raise ValueError(f"unknown task {task!r}; expected one of {sorted(RECIPES)}")
-    env, d = make_env(task), RECIPES[task]["data"]
+    env, d = recipe_env(task), RECIPES[task]["data"]
     return tuple(collect(env, d[part]["n_traj"], d[part]["horizon"], d[part]["seed"]) for part in ("train", "test"))
 
 
 def cache_path(task: str, kind: str) -> Path:
     """The model file for this recipe and library version."""
-    from . import __version__  # read lazily: tvad_mini/__init__ imports this module
     key = json.dumps({"recipe": recipe(task, kind), "version": __version__}, sort_keys=True)
     digest = hashlib.sha256(key.encode()).hexdigest()[:16]
     return cache_dir() / f"{task}-{kind}-{digest}.pt"
@@ -79,8 +89,8 @@ def pretrained(task: str, kind: str, progress: bool = False) -> LatentModel:
         except ValueError:
             pass  # a damaged cache file: retrain and overwrite it
     train_data, _ = recipe_data(task)
-    model = make_model(kind, make_env(task), **spec["config"])
-    train(model, train_data, seed=spec["seed"], progress=progress, **spec["train"])
+    model = make_model(kind, recipe_env(task), **spec["config"])
+    train(model, train_data, seed=spec["seed"], progress=progress, config=TrainConfig.make(**spec["train"]))
     path.parent.mkdir(parents=True, exist_ok=True)
     model.save(path)
     return model

@@ -5,21 +5,23 @@ import json
 import time
 from pathlib import Path
 
+import matplotlib
+import matplotlib.pyplot as plt
 import numpy as np
 
-from . import aliasing, viz
-from .analysis import (embedding_cost, latent_topology, noise_sensitivity, table4_markdown, table5_markdown,
-                       topology_markdown, training_latents)
+from . import aliasing, tables, viz
+from .analysis import embedding_cost, latent_topology, noise_sensitivity, training_latents
 from .closed_loop import closed_loop, control_trials
 from .control import LQR, MPC
 from .envs import make_env
-from .evaluate import NAMES, prediction_errors
+from .evaluate import prediction_errors
 from .models import make_model
 from .pretrained import pretrained, recipe, recipe_data
+from .tables import NAMES
 from .train import train
 
 KINDS = ("ae", "e2c", "ad", "vad")
-CONTROL = {"steps": 10, "r": 0.1, "mpc_horizon": 10, "n_candidates": 64, "seed": 0}
+CONTROL = {"steps": 10, "r": 0.1, "mpc_horizon": 10, "seed": 0}
 
 
 def moving_block_models(quick: bool, progress: bool) -> dict:
@@ -52,8 +54,7 @@ def moving_block(quick: bool = False, progress: bool = True) -> dict:
         row = {"reconstruction": errors["reconstruction"], **{f"pred_{h}": errors[h] for h in (1, 5, 10)}}
         for name, controller in (("lqr", LQR(model, r=CONTROL["r"])),
                                  ("mpc", MPC(model, horizon=CONTROL["mpc_horizon"], r=CONTROL["r"]))):
-            result = closed_loop(env, model, controller, starts, goals, CONTROL["steps"], seed=CONTROL["seed"],
-                                 n_candidates=CONTROL["n_candidates"])
+            result = closed_loop(env, model, controller, starts, goals, CONTROL["steps"], seed=CONTROL["seed"])
             row[f"{name}_mean"], row[f"{name}_std"] = float(result.errors.mean()), float(result.errors.std())
             row[f"{name}_success"] = result.success_rate
             trajectories[(kind, name)] = result.trajectory
@@ -64,27 +65,8 @@ def moving_block(quick: bool = False, progress: bool = True) -> dict:
             "_goals": goals}
 
 
-def table1_markdown(results: dict) -> str:
-    """Table 1 in the paper's layout, then the MPC rows."""
-    head = ("| Method | LQR Pose Error Mean | LQR Std | Reconstruction Error | Prediction Error 1 step "
-            "| 5 step | 10 step |\n|---|---|---|---|---|---|---|")
-    lines = [head]
-    for kind, r in results["rows"].items():
-        lines.append(f"| {NAMES[kind]} | {r['lqr_mean']:.2f} | {r['lqr_std']:.2f} | {r['reconstruction']:.2e} | "
-                     f"{1e3 * r['pred_1']:.2f}e-3 | {1e3 * r['pred_5']:.2f}e-3 | {1e3 * r['pred_10']:.2f}e-3 |")
-    lines += ["", "| Method | MPC Pose Error Mean | MPC Std | exactly on goal (LQR) | exactly on goal (MPC) |",
-              "|---|---|---|---|---|"]
-    for kind, r in results["rows"].items():
-        lines.append(f"| {NAMES[kind]} | {r['mpc_mean']:.2f} | {r['mpc_std']:.2f} | {r['lqr_success']:.0%} | "
-                     f"{r['mpc_success']:.0%} |")
-    lines.append(f"\nPose errors in cells (Manhattan) after {results['control']['steps']} steps over "
-                 f"{results['n_trials']} trials; errors are per-pixel MSE; encoder floor {results['encoder_floor']:.2e}.")
-    return "\n".join(lines)
-
-
 def moving_block_figures(results: dict, out: Path) -> list[Path]:
     """The latent spaces of the four models and one LQR-controlled trajectory per model."""
-    import matplotlib.pyplot as plt
     env, (train_data, _) = make_env("moving_block"), recipe_data("moving_block")
     states = train_data.states.reshape(-1, 2)
     fig, axes = plt.subplots(1, 4, figsize=(15, 3.6))
@@ -120,16 +102,9 @@ def latent_analysis(quick: bool = False, progress: bool = True) -> dict:
             "seconds": time.perf_counter() - start, "_models": models, "_train": train_data}
 
 
-def latent_markdown(results: dict) -> str:
-    return "\n\n".join(["## Latent topology (Fig. B.4)", topology_markdown(results["topology"]),
-                         "## Table 5: noise sensitivity", table5_markdown(results["noise"]),
-                         "## Table 4: embedding cost", table4_markdown(results["embedding"])])
-
-
 def latent_figures(results: dict, out: Path) -> list[Path]:
     """Fig. B.4: for AD and VAD, the codebook coloured by state, the expected latents and the
     latents inferred from starts with 0.1 noise."""
-    import matplotlib.pyplot as plt
     env, noise = make_env("moving_block"), results["noise"]
     states = results["_train"].states.reshape(-1, 2)
     level = noise["levels"].index(0.1) if 0.1 in noise["levels"] else len(noise["levels"]) // 2
@@ -158,8 +133,8 @@ def public(value):
     return value.item() if isinstance(value, np.generic) else value
 
 
-TASKS = {"moving-block": (moving_block, table1_markdown, moving_block_figures),
-         "latent-analysis": (latent_analysis, latent_markdown, latent_figures)}
+TASKS = {"moving-block": (moving_block, tables.table1, moving_block_figures),
+         "latent-analysis": (latent_analysis, tables.latent_tables, latent_figures)}
 
 
 def run(task: str, quick: bool, out, json_path, progress: bool = True) -> dict:
@@ -170,7 +145,6 @@ def run(task: str, quick: bool, out, json_path, progress: bool = True) -> dict:
     results = measure(quick=quick, progress=progress)
     print(markdown(results))
     if out is not None:
-        import matplotlib
         matplotlib.use("Agg")
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)

@@ -8,6 +8,7 @@ learning rate in its own optimiser parameter group.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import torch
@@ -16,36 +17,34 @@ from tqdm.auto import tqdm
 from .data import Trajectories
 from .models.latent_models import LatentModel
 from .models.loss import TERMS, loss_terms
-from .threads import use_fastest_threads
-
-TRAIN_DEFAULTS = {
-    "steps": 1000,          # optimiser steps
-    "batch_size": 1024,     # windows per step; None for full batch
-    "lr": 1e-3,             # decoder, encoder and (A, B)
-    "cosine": True,         # anneal both learning rates to 0 along a cosine
-    "codebook_lr": 1e-2,    # codebook entries (AD/VAD)
-    "w_rec": 1.0, "w_pred": 1.0, "w_cons": 1.0, "w_reg": 1e-3,
-    "n_samples": 1,         # M reparameterised samples (E2C/VAD)
-    "rollout_steps": 1,     # k: prediction loss on k-step rollouts of (A, B)
-}
+from .settings import Settings, count, flag, positive, real
 
 
-def training_config(overrides: dict) -> dict:
-    """TRAIN_DEFAULTS updated with `overrides`; ValueError on an unknown key or bad value."""
-    unknown = sorted(set(overrides) - set(TRAIN_DEFAULTS))
-    if unknown:
-        raise ValueError(f"unknown training option(s) {unknown}; allowed: {sorted(TRAIN_DEFAULTS)}")
-    cfg = {**TRAIN_DEFAULTS, **overrides}
-    for key in ("steps", "n_samples", "rollout_steps"):
-        if int(cfg[key]) < 1:
-            raise ValueError(f"{key} must be >= 1, got {cfg[key]}")
-    return cfg
+@dataclass(frozen=True)
+class TrainConfig(Settings):
+    """The optimiser and the loss weights of one training run."""
+
+    steps: int = count(1000)                          # optimiser steps
+    batch_size: int | None = count(1024, optional=True)   # windows per step; None for full batch
+    lr: float = positive(1e-3)                        # decoder, encoder and (A, B)
+    cosine: bool = flag(True)                         # anneal both learning rates to 0 along a cosine
+    codebook_lr: float = positive(1e-2)               # codebook entries (AD/VAD)
+    w_rec: float = real(1.0, minimum=0.0)
+    w_pred: float = real(1.0, minimum=0.0)
+    w_cons: float = real(1.0, minimum=0.0)
+    w_reg: float = real(1e-3, minimum=0.0)
+    n_samples: int = count(1)                         # M reparameterised samples (E2C/VAD)
+    rollout_steps: int = count(1)                     # k: prediction loss on k-step rollouts of (A, B)
 
 
 def check_data(model: LatentModel, data: Trajectories, rollout_steps: int) -> None:
+    if not isinstance(data, Trajectories):
+        raise ValueError(f"data must be a tvad_mini Trajectories, got {type(data).__name__}")
     if tuple(data.obs.shape[2:]) != model.obs_shape or data.actions.shape[2] != model.action_dim:
         raise ValueError(f"data has obs {data.obs.shape[2:]} and actions of width {data.actions.shape[2]}; "
                          f"the model expects obs {model.obs_shape} and actions of width {model.action_dim}")
+    if data.n_traj < 1:
+        raise ValueError("data must hold at least one trajectory")
     if rollout_steps > data.horizon:
         raise ValueError(f"rollout_steps={rollout_steps} exceeds the trajectories' horizon {data.horizon}")
     if not (np.isfinite(data.obs).all() and np.isfinite(data.actions).all()):
@@ -58,13 +57,13 @@ def windows(n_traj: int, horizon: int, k: int) -> tuple[torch.Tensor, torch.Tens
     return n.reshape(-1), t.reshape(-1)
 
 
-def optimizer_for(model: LatentModel, cfg: dict) -> torch.optim.Adam:
+def optimizer_for(model: LatentModel, config: TrainConfig) -> torch.optim.Adam:
     """Adam with the codebook (if any) in its own parameter group at codebook_lr."""
     codebook = list(model.codebook.parameters()) if model.decoder_only else []
     ids = {id(p) for p in codebook}
-    groups = [{"params": [p for p in model.parameters() if id(p) not in ids], "lr": cfg["lr"]}]
+    groups = [{"params": [p for p in model.parameters() if id(p) not in ids], "lr": config.lr}]
     if codebook:
-        groups.append({"params": codebook, "lr": cfg["codebook_lr"]})
+        groups.append({"params": codebook, "lr": config.codebook_lr})
     return torch.optim.Adam(groups)
 
 
@@ -75,38 +74,38 @@ def check_finite(terms: dict, step: int) -> None:
             raise FloatingPointError(f"loss term {name!r} is {value.item()} at step {step}")
 
 
-def train(model: LatentModel, data: Trajectories, seed: int = 0, progress: bool = True, **overrides) -> dict:
+def train(model: LatentModel, data: Trajectories, seed: int = 0, progress: bool = True,
+          config: TrainConfig | None = None, **overrides) -> dict:
     """Fit `model` to `data` (N trajectories of T steps) in place.
 
-    overrides: any TRAIN_DEFAULTS key. The same model, data and seed give identical weights.
+    config: a TrainConfig (default TrainConfig()), with `overrides` (its field names)
+    replacing some fields. The same model, data and seed give identical weights.
     Returns the history {"loss", "rec", "pred", "cons", "reg": list of floats, one per step},
     also kept as `model.history` (saved with the model).
     """
-    cfg = training_config(overrides)
-    k = int(cfg["rollout_steps"])
+    cfg = (config or TrainConfig()).replace(**overrides)
+    k = cfg.rollout_steps
     check_data(model, data, k)
-    use_fastest_threads()
     obs = torch.as_tensor(data.obs, dtype=torch.float32)                     # (N, T+1, *obs_shape)
     actions = torch.as_tensor(data.actions, dtype=torch.float32)             # (N, T, n_u)
     n_all, t_all = windows(data.n_traj, data.horizon, k)
-    batch = len(n_all) if cfg["batch_size"] is None else min(int(cfg["batch_size"]), len(n_all))
+    batch = len(n_all) if cfg.batch_size is None else min(cfg.batch_size, len(n_all))
     per_epoch = math.ceil(len(n_all) / batch)
-    weights = {name: float(cfg[f"w_{name}"]) for name in TERMS}
+    weights = {name: getattr(cfg, f"w_{name}") for name in TERMS}
     history = {name: [] for name in ("loss", *TERMS)}
     with torch.random.fork_rng():
         torch.manual_seed(seed)
         if model.decoder_only and not same_obs(model, obs):
             model.attach_training_data(obs, actions)
         optimizer = optimizer_for(model, cfg)
-        schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, int(cfg["steps"])) if cfg["cosine"] else None
+        schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, cfg.steps) if cfg.cosine else None
         model.train()
-        for step in tqdm(range(int(cfg["steps"])), disable=not progress, desc=f"train {model.kind}"):
+        for step in tqdm(range(cfg.steps), disable=not progress, desc=f"train {model.kind}"):
             if step % per_epoch == 0:
                 order = torch.randperm(len(n_all))
             pick = order[(step % per_epoch) * batch:(step % per_epoch + 1) * batch]
             n, t = n_all[pick, None], t_all[pick, None] + torch.arange(k + 1)   # (b, 1), (b, k+1)
-            terms = loss_terms(model, obs[n, t], actions[n, t[:, :-1]], n * (data.horizon + 1) + t,
-                               int(cfg["n_samples"]))
+            terms = loss_terms(model, obs[n, t], actions[n, t[:, :-1]], n * (data.horizon + 1) + t, cfg.n_samples)
             check_finite(terms, step)
             loss = sum(weights[name] * terms[name] for name in TERMS)
             optimizer.zero_grad(set_to_none=True)
@@ -124,5 +123,5 @@ def train(model: LatentModel, data: Trajectories, seed: int = 0, progress: bool 
 
 def same_obs(model: LatentModel, obs: torch.Tensor) -> bool:
     """True when the model's codebook already indexes exactly these training observations."""
-    return model.train_obs is not None and model.train_obs.shape == obs.reshape(-1, *model.obs_shape).shape \
-        and torch.equal(model.train_obs, obs.reshape(-1, *model.obs_shape))
+    flat = obs.reshape(-1, *model.obs_shape)
+    return model.train_obs is not None and model.train_obs.shape == flat.shape and torch.equal(model.train_obs, flat)

@@ -12,6 +12,11 @@ def _axes(ax):
     return plt.subplots(figsize=(3.2, 3.2))[1] if ax is None else ax
 
 
+def cells(state) -> str:
+    """A state as plain numbers for titles: (11, 4), not (np.int64(11), np.int64(4))."""
+    return "(" + ", ".join(f"{v:g}" for v in np.ravel(state).astype(float)) + ")"
+
+
 def draw_block_world(env: MovingBlock, state, ax=None, others=(), title: str | None = None):
     """The full 20x20 grid with the block at `state` (x, y), the sensed window outlined in blue
     and, hatched, any `others` states (e.g. the states aliased with this one)."""
@@ -24,7 +29,7 @@ def draw_block_world(env: MovingBlock, state, ax=None, others=(), title: str | N
     (r0, r1), (c0, c1) = env.window_rows, env.window_cols
     ax.add_patch(Rectangle((c0, r0), c1 - c0, r1 - r0, fill=False, ec="tab:blue", lw=2))
     ax.set(xticks=range(0, env.grid + 1, 5), yticks=range(0, env.grid + 1, 5),
-           title=title if title is not None else f"state {tuple(int(v) for v in np.ravel(state))}")
+           title=title if title is not None else f"state {cells(state)}")
     return ax
 
 
@@ -53,10 +58,10 @@ def plot_diverging_pair(env: MovingBlock, pair, action):
     after = env.step(pair, np.stack([action, action]))
     fig, axes = plt.subplots(2, 3, figsize=(9, 6))
     for row, (s, s_next) in enumerate(zip(pair, after)):
-        draw_block_world(env, s, ax=axes[row, 0], title=f"s{row + 1} = {tuple(int(v) for v in s)}")
+        draw_block_world(env, s, ax=axes[row, 0], title=f"s{row + 1} = {cells(s)}")
         draw_observation(env.observe(s[None])[0], ax=axes[row, 1], title=f"x{row + 1}: the same imprint")
         draw_observation(env.observe(s_next[None])[0], ax=axes[row, 2],
-                         title=f"after u = {tuple(int(v) for v in action)}: different")
+                         title=f"after u = {cells(action)}: different")
     fig.tight_layout()
     return fig
 
@@ -87,3 +92,75 @@ def plot_controlled_trajectory(env: MovingBlock, trajectory: dict, trial: int = 
     ax.set(xlim=(-0.5, env.state_high[0] + 0.5), ylim=(env.state_high[1] + 0.5, -0.5), xlabel="x", ylabel="y",
            title=title, aspect="equal")
     return ax
+
+
+def plot_aliasing(env: MovingBlock, state, others):
+    """The state, the sensed window, its observation and the `others` states aliased with it."""
+    fig, (left, right) = plt.subplots(1, 2, figsize=(7, 3.4), width_ratios=(1, 1.2))
+    draw_block_world(env, state, ax=left, others=others)
+    draw_observation(env.observe(np.atleast_2d(state))[0], ax=right,
+                     title=f"observation: shared by {len(others) + 1} state(s)")
+    fig.tight_layout()
+    return fig
+
+
+def scatter_codebook(ax, model) -> None:
+    """A decoder-only model's codebook latents as a light grey cloud (nothing for encoders)."""
+    if getattr(model, "decoder_only", False):
+        cloud = model.codebook.mean.detach().numpy()
+        ax.scatter(cloud[:, 0], cloud[:, 1], s=1, c="0.85", label="codebook")
+
+
+def plot_controlled_step(env: MovingBlock, model, trial: dict, step: int, goal):
+    """The world and the latent space at `step` of a closed-loop trial (widgets.controlled_trial):
+    the block, the goal (green outline), the tracker's candidates (grey), the chosen latents
+    so far (orange) and the goal latent (green star). Returns the figure."""
+    fig, (left, right) = plt.subplots(1, 2, figsize=(8, 3.6))
+    draw_block_world(env, trial["states"][0, step], ax=left, title=f"step {step}: {cells(trial['states'][0, step])}")
+    left.add_patch(Rectangle(np.asarray(goal, dtype=float), env.block_width, env.block_height, fill=False,
+                             ec="tab:green", lw=2))
+    scatter_codebook(right, model)
+    right.scatter(*trial["candidates"][0, step].T, s=10, c="0.4", label="candidates")
+    right.plot(*trial["latents"][0, :step + 1].T, "o-", c="tab:orange", ms=4, label="chosen latent")
+    right.plot(*trial["goal_latents"][0], "*", c="tab:green", ms=14, label="goal latent")
+    right.set(title="latent space", xlabel="$z_1$", ylabel="$z_2$")
+    right.legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    return fig
+
+
+def plot_tracking_step(env: MovingBlock, model, track: dict, t: int):
+    """The true state at time t, the latent space with the tracker's candidates and its choice,
+    and the decoded prediction of the next observation against the truth (widgets.tracked_trajectory).
+    Returns the figure."""
+    fig, axes = plt.subplots(1, 4, figsize=(13, 3.3), width_ratios=(1, 1.2, 1, 1))
+    draw_block_world(env, track["states"][t], ax=axes[0], title=f"t = {t}: state {cells(track['states'][t])}")
+    scatter_codebook(axes[1], model)
+    axes[1].scatter(*track["candidates"][t].T, s=10, c="0.35", label="candidates")
+    axes[1].plot(*track["chosen"][t], "o", c="tab:orange", ms=9, label="chosen")
+    axes[1].set(title="latent space", xlabel="$z_1$", ylabel="$z_2$")
+    axes[1].legend(fontsize=7)
+    if t < len(track["predicted"]):
+        draw_observation(track["predicted"][t], ax=axes[2], title=f"predicted x(t+1) after u = {cells(track['actions'][t])}",
+                         cmap="Oranges")
+        draw_observation(track["obs"][t + 1], ax=axes[3], title="true x(t+1)")
+    else:
+        for ax in axes[2:]:
+            ax.axis("off")
+    fig.tight_layout()
+    return fig
+
+
+def plot_noise_inference(result: dict, level_index: int = 0):
+    """For each model of a noise_sensitivity result: the codebook latents z_gth (black) and the
+    latents the search inferred from noisy starts at one level (red). Returns the figure."""
+    kinds = [k for k in result if isinstance(result[k], dict) and "_z_gth" in result[k]]
+    fig, axes = plt.subplots(1, len(kinds), figsize=(4.2 * len(kinds), 3.6), squeeze=False)
+    for ax, kind in zip(axes[0], kinds):
+        scores = result[kind]
+        ax.scatter(*scores["_z_gth"].T, s=6, c="k", label="true")
+        ax.scatter(*scores["_inferred"][level_index].T, s=6, c="tab:red", alpha=0.6, label="inferred")
+        ax.set(title=f"{kind.upper()}: latent error {scores['latent'][level_index]:.3f}", xlabel="$z_1$", ylabel="$z_2$")
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig

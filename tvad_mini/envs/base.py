@@ -1,25 +1,9 @@
-"""The interface every world shares, and the input checks they all use."""
+"""The interface every world shares."""
 from __future__ import annotations
 
 import numpy as np
 
-
-def as_array(value, name: str, width: int, dtype=np.float64) -> np.ndarray:
-    """Convert a numpy array, torch tensor or nested list to a finite (n, width) array.
-
-    Raises ValueError naming `name` when the shape is not (n, width) or a value is NaN/inf.
-    """
-    if hasattr(value, "detach"):  # torch tensor
-        value = value.detach().cpu().numpy()
-    array = np.asarray(value)
-    if not (np.issubdtype(array.dtype, np.number) or array.dtype == bool):
-        raise ValueError(f"{name} must be numeric, got dtype {array.dtype}")
-    if array.ndim != 2 or array.shape[1] != width:
-        raise ValueError(f"{name} must have shape (n, {width}), got {array.shape}")
-    array = array.astype(dtype, copy=False)
-    if not np.all(np.isfinite(array)):
-        raise ValueError(f"{name} must be finite, got NaN or inf")
-    return array
+from ..arrays import as_array
 
 
 def as_rng(rng) -> np.random.Generator:
@@ -35,7 +19,8 @@ class Env:
     """A batched world: every method takes and returns arrays with a leading batch axis n.
 
     Subclasses set `name`, `state_dim`, `action_dim`, `obs_shape`, `action_low`, `action_high`
-    and implement `sample_states`, `observe`, `step` and `pose_error`.
+    and implement `sample_states`, `observe`, `step` and `pose_error`. `settings` holds the
+    keyword arguments the world was made with (make_env(name, **settings) makes it again).
     """
 
     name: str
@@ -45,6 +30,11 @@ class Env:
     action_low: np.ndarray
     action_high: np.ndarray
     discrete: bool = False
+
+    @property
+    def settings(self) -> dict:
+        """The world's own options, as make_env takes them."""
+        return {}
 
     def all_states(self) -> np.ndarray:
         """Every state of a discrete world, (n_states, state_dim)."""
@@ -73,7 +63,7 @@ class Env:
 
     def applied_actions(self, actions) -> np.ndarray:
         """The actions `step` carries out: validated and clipped to the action box, (n, action_dim)."""
-        actions = as_array(actions, "actions", self.action_dim)
+        actions = as_array(actions, "actions", (None, self.action_dim))
         return np.clip(actions, self.action_low, self.action_high)
 
     def __repr__(self) -> str:

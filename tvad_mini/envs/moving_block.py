@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import Env, as_array, as_rng
+from ..arrays import as_array
+from .base import Env, as_rng
 
 
 class MovingBlock(Env):
@@ -45,7 +46,7 @@ class MovingBlock(Env):
 
     def check_states(self, states, name: str = "states") -> np.ndarray:
         """Validate grid states: integer (n, 2) with 0 <= x <= 17 and 0 <= y <= 8."""
-        states = as_array(states, name, 2)
+        states = as_array(states, name, (None, 2))
         if not np.all(states == np.round(states)):
             raise ValueError(f"{name} must hold integer cells (x, y), got non-integer values")
         states = states.astype(np.int64)

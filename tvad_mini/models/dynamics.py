@@ -24,6 +24,14 @@ class LinearDynamics(nn.Module):
         """z (..., n_z), u (..., n_u) -> A z + B u (..., n_z)."""
         return z @ self.A.T + u @ self.B.T
 
+    def rollout(self, z: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """z (..., n_z), actions (..., h, n_u) -> the latents after 1..h steps, (..., h, n_z)."""
+        out = []
+        for j in range(actions.shape[-2]):
+            z = self(z, actions[..., j, :])
+            out.append(z)
+        return torch.stack(out, dim=-2)
+
     def propagate(self, mean: torch.Tensor, cov: torch.Tensor, u: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """mean (..., n_z), cov (..., n_z, n_z), u (..., n_u) -> (A mean + B u, A cov A^T)."""
         return self(mean, u), self.A @ cov @ self.A.T

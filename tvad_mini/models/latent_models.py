@@ -9,35 +9,49 @@ of a training observation comes from:
 """
 from __future__ import annotations
 
+import numpy as np
 import torch
 from torch import nn
 
-from .checks import as_tensor
+from ..arrays import as_tensor
 from .codebook import Codebook
+from .config import CodebookConfig, ModelConfig, VariationalCodebookConfig, WorldSpec
 from .decoder import Decoder
 from .dynamics import LinearDynamics
 from .encoder import Encoder
-
-COMMON_DEFAULTS = {"latent_dim": None, "hidden": 128, "layers": 2, "init_seed": 0}
-CODEBOOK_DEFAULTS = {"codebook_init_scale": 0.1}
-VARIATIONAL_CODEBOOK_DEFAULTS = {"init_log_var": -4.0}
+from .search import EMBED_SEARCH, SearchConfig, embed_search
+from .storage import read_payload, write_payload
 
 
 class LatentModel(nn.Module):
-    """Base: decoder psi, dynamics (A, B), input checks, decode and save."""
+    """Base: decoder psi, dynamics (A, B), the world it was made for, input checks, decode."""
 
     kind: str
     variational: bool
     decoder_only: bool
+    Config: type[ModelConfig] = ModelConfig
 
-    def __init__(self, obs_shape: tuple[int, ...], action_dim: int, env_name: str, config: dict):
+    def __init__(self, world: WorldSpec, config: ModelConfig):
         super().__init__()
-        self.obs_shape, self.action_dim, self.env_name = tuple(obs_shape), int(action_dim), env_name
-        self.config = dict(config)
-        self.latent_dim = int(config["latent_dim"])
-        self.decoder = Decoder(self.latent_dim, self.obs_shape, config["hidden"], config["layers"])
+        self.world, self.config = world, config
+        self.obs_shape, self.action_dim, self.latent_dim = world.obs_shape, world.action_dim, config.latent_dim
+        self.decoder = Decoder(self.latent_dim, self.obs_shape, config.hidden, config.layers)
         self.dynamics = LinearDynamics(self.latent_dim, self.action_dim)
         self.history: dict[str, list[float]] = {}   # training curves, set by tvad_mini.train.train
+
+    @property
+    def env_name(self) -> str:
+        return self.world.name
+
+    @property
+    def action_low(self) -> np.ndarray:
+        """(n_u,) low end of the world's action box."""
+        return np.array(self.world.action_low)
+
+    @property
+    def action_high(self) -> np.ndarray:
+        """(n_u,) high end of the world's action box."""
+        return np.array(self.world.action_high)
 
     @property
     def A(self) -> torch.Tensor:
@@ -72,9 +86,11 @@ class LatentModel(nn.Module):
         raise NotImplementedError
 
     def save(self, path) -> None:
-        """Write kind, config, env name, weights (codebook and training obs included) and history."""
-        from .storage import save_model
-        save_model(self, path)
+        """Write kind, world, config, weights (codebook included) and training history to a
+        model file (models.storage), atomically."""
+        write_payload({"kind": self.kind, "world": self.world.as_dict(), "config": self.config.as_dict(),
+                       "state_dict": self.state_dict(),
+                       "history": {name: [float(v) for v in values] for name, values in self.history.items()}}, path)
 
     def extra_repr(self) -> str:
         return f"kind={self.kind!r}, env={self.env_name!r}, latent_dim={self.latent_dim}"
@@ -85,10 +101,10 @@ class EncoderModel(LatentModel):
 
     decoder_only = False
 
-    def __init__(self, *args):
-        super().__init__(*args)
+    def __init__(self, world: WorldSpec, config: ModelConfig):
+        super().__init__(world, config)
         out_dim = 2 * self.latent_dim if self.variational else self.latent_dim
-        self.encoder = Encoder(self.obs_shape, out_dim, self.config["hidden"], self.config["layers"])
+        self.encoder = Encoder(self.obs_shape, out_dim, config.hidden, config.layers)
 
     def encode(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:
         """obs (..., *obs_shape) -> mean (..., n_z), log_var (..., n_z) or None."""
@@ -112,11 +128,16 @@ class DecoderOnlyModel(LatentModel):
     """AD and VAD: one codebook entry per training state; embedding by inference search."""
 
     decoder_only = True
+    Config = CodebookConfig
 
-    def __init__(self, *args):
-        super().__init__(*args)
+    def __init__(self, world: WorldSpec, config: CodebookConfig):
+        super().__init__(world, config)
         self.codebook: Codebook | None = None
-        self.register_buffer("train_obs", None)
+
+    @property
+    def train_obs(self) -> torch.Tensor | None:
+        """(C, *obs_shape) the training observation of every codebook entry, None before training."""
+        return None if self.codebook is None else self.codebook.obs
 
     def attach_training_data(self, obs: torch.Tensor, actions: torch.Tensor) -> None:
         """Start a fresh codebook for trajectories obs (N, T+1, *obs_shape), actions (N, T, n_u).
@@ -127,30 +148,35 @@ class DecoderOnlyModel(LatentModel):
         """
         n, t1 = obs.shape[:2]
         with torch.no_grad():
-            start = self.config["codebook_init_scale"] * torch.randn(n, 1, self.latent_dim)
+            start = self.config.codebook_init_scale * torch.randn(n, 1, self.latent_dim)
             moves = torch.cumsum(actions.to(torch.float32) @ self.B.T, dim=1)
             mean = start + torch.cat([torch.zeros(n, 1, self.latent_dim), moves], dim=1)
-        self.codebook = Codebook(mean.reshape(n * t1, -1), self.config.get("init_log_var") if self.variational else None)
-        self.train_obs = obs.reshape(n * t1, *self.obs_shape).to(torch.float32).clone()
+        init_log_var = self.config.init_log_var if self.variational else None
+        self.codebook = Codebook(mean.reshape(n * t1, -1), obs.reshape(n * t1, *self.obs_shape), init_log_var)
 
-    def attach_stored(self, mean: torch.Tensor, train_obs: torch.Tensor) -> None:
-        """Make room for a saved codebook (C, n_z) and its training observations (C, *obs_shape)."""
-        self.codebook = Codebook(mean, 0.0 if self.variational else None)
-        self.train_obs = train_obs.clone()
+    def attach_stored(self, mean: torch.Tensor, obs: torch.Tensor) -> None:
+        """Make room for a saved codebook: latents (C, n_z) and observations (C, *obs_shape)."""
+        self.codebook = Codebook(mean, obs, 0.0 if self.variational else None)
 
-    def posterior(self, obs, index):
+    def require_codebook(self) -> Codebook:
         if self.codebook is None:
             raise RuntimeError(f"{self.kind} model has no codebook yet: train it first")
-        return self.codebook(index)
+        return self.codebook
 
-    def embed(self, obs, **search) -> torch.Tensor:
-        """Inference search (tvad_mini.inference.embed_search, FAST_SEARCH unless `search`
-        says otherwise): (B, *obs_shape) -> (B, n_z). Identical observations are searched once
-        and share the result."""
-        from ..inference import FAST_SEARCH, embed_search
+    def posterior(self, obs, index):
+        return self.require_codebook()(index)
+
+    def search(self, obs, config: SearchConfig = SearchConfig()) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Inference search (models.search.embed_search) for obs (B, *obs_shape): the best
+        latent (B, n_z), every refined candidate (B, K, n_z) and their losses (B, K)."""
+        return embed_search(self.decoder, self.require_codebook(), self.check_obs(obs), config)
+
+    def embed(self, obs, config: SearchConfig = EMBED_SEARCH) -> torch.Tensor:
+        """The best latent of the inference search: (B, *obs_shape) -> (B, n_z). Identical
+        observations are searched once and share the result."""
         obs = self.check_obs(obs)
         unique, inverse = torch.unique(obs.flatten(1), dim=0, return_inverse=True)
-        return embed_search(self, unique.view(-1, *self.obs_shape), **{**FAST_SEARCH, **search})[0][inverse]
+        return self.search(unique.view(-1, *self.obs_shape), config)[0][inverse]
 
 
 class AE(EncoderModel):
@@ -166,40 +192,51 @@ class AD(DecoderOnlyModel):
 
 
 class VAD(DecoderOnlyModel):
-    kind, variational = "vad", True
+    kind, variational, Config = "vad", True, VariationalCodebookConfig
 
 
 MODELS = {"ae": AE, "e2c": E2C, "ad": AD, "vad": VAD}
 
 
-def default_config(kind: str) -> dict:
-    """The config keys a kind accepts, with their defaults."""
+def model_class(kind: str) -> type[LatentModel]:
     if kind not in MODELS:
         raise ValueError(f"unknown model kind {kind!r}; expected one of {list(MODELS)}")
-    cls = MODELS[kind]
-    return {**COMMON_DEFAULTS, **(CODEBOOK_DEFAULTS if cls.decoder_only else {}),
-            **(VARIATIONAL_CODEBOOK_DEFAULTS if cls.decoder_only and cls.variational else {})}
+    return MODELS[kind]
 
 
-def build_model(kind: str, obs_shape: tuple[int, ...], action_dim: int, env_name: str, **config) -> LatentModel:
-    """make_model without an env: the world given by its obs_shape, action_dim and name."""
-    defaults = default_config(kind)
-    unknown = sorted(set(config) - set(defaults))
-    if unknown:
-        raise ValueError(f"unknown config key(s) {unknown} for kind {kind!r}; allowed: {sorted(defaults)}")
-    config = {**defaults, **config}
-    if config["latent_dim"] is None:
-        config["latent_dim"] = int(action_dim)
+def build_model(kind: str, world: WorldSpec, **config) -> LatentModel:
+    """make_model for a world given by its spec."""
+    cls = model_class(kind)
+    settings = cls.Config.make(**config)
+    if settings.latent_dim is None:
+        settings = settings.replace(latent_dim=world.action_dim)
     with torch.random.fork_rng():
-        torch.manual_seed(int(config["init_seed"]))
-        return MODELS[kind](tuple(obs_shape), action_dim, env_name, config)
+        torch.manual_seed(settings.init_seed)
+        return cls(world, settings)
 
 
 def make_model(kind: str, env, **config) -> LatentModel:
-    """A fresh model of `kind` ("ae", "e2c", "ad", "vad") for world `env`.
+    """A fresh model of `kind` ("ae", "e2c", "ad", "vad") for world `env`; the model records
+    what it needs of the world (models.config.WorldSpec).
 
-    config: latent_dim (default env.action_dim), hidden (decoder/encoder width), layers,
-    init_seed (weights are a function of it), and for AD/VAD codebook_init_scale and
-    init_log_var (VAD). Unknown keys raise ValueError.
+    config: the fields of the kind's Config (models.config): latent_dim (default
+    env.action_dim), hidden, layers, init_seed, and for AD/VAD codebook_init_scale, for VAD
+    init_log_var. An unknown key or a bad value raises ValueError.
     """
-    return build_model(kind, env.obs_shape, env.action_dim, env.name, **config)
+    return build_model(kind, WorldSpec.of(env), **config)
+
+
+def load_model(path) -> LatentModel:
+    """Rebuild the model saved at `path`: same kind, world, config, weights and history.
+    FileNotFoundError for a missing file, ValueError for a foreign or damaged one."""
+    payload = read_payload(path)
+    try:
+        model = build_model(payload["kind"], WorldSpec.from_dict(payload["world"]), **payload["config"])
+        state = payload["state_dict"]
+        if model.decoder_only and "codebook.mean" in state:
+            model.attach_stored(state["codebook.mean"], state["codebook.obs"])
+        model.load_state_dict(state)
+        model.history = {str(name): [float(v) for v in values] for name, values in payload.get("history", {}).items()}
+    except (KeyError, RuntimeError, TypeError, ValueError) as err:
+        raise ValueError(f"{path} holds a damaged tvad_mini model: {err}") from err
+    return model.eval()

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import torch
 import torch.nn.functional as F
-from torch.distributions import MultivariateNormal
 
 TERMS = ("rec", "pred", "cons", "reg")
 
@@ -19,11 +18,6 @@ def bce(logits: torch.Tensor, target: torch.Tensor, obs_ndim: int) -> torch.Tens
     """Per-item BCE summed over the last obs_ndim axes; target broadcasts over leading axes."""
     loss = F.binary_cross_entropy_with_logits(logits, target.expand_as(logits), reduction="none")
     return loss.flatten(start_dim=loss.ndim - obs_ndim).sum(-1)
-
-
-def diag_gaussian(mean: torch.Tensor, log_var: torch.Tensor) -> MultivariateNormal:
-    """N(mean, diag(exp(log_var))) as a MultivariateNormal, batch shape mean.shape[:-1]."""
-    return MultivariateNormal(mean, scale_tril=torch.diag_embed(torch.exp(0.5 * log_var)), validate_args=False)
 
 
 def standard_normal_kl(mean: torch.Tensor, log_var: torch.Tensor) -> torch.Tensor:
@@ -62,11 +56,7 @@ def deterministic_terms(model, obs, actions, z) -> dict:
     """AE/AD: z (B, 2, n_z) the latents of x_t and x_{t+1}."""
     nd = len(model.obs_shape)
     z_t, z_next = z[:, 0], z[:, 1]
-    predicted, z_hat = [], z_t
-    for j in range(actions.shape[1]):
-        z_hat = model.dynamics(z_hat, actions[:, j])
-        predicted.append(z_hat)
-    predicted = torch.stack(predicted, dim=1)                    # (B, k, n_z)
+    predicted = model.dynamics.rollout(z_t, actions)             # (B, k, n_z)
     return {"rec": bce(model.decoder(z_t), obs[:, 0], nd).mean(),
             "pred": bce(model.decoder(predicted), obs[:, 1:], nd).mean(),
             "cons": F.mse_loss(predicted[:, 0], z_next),
@@ -84,11 +74,7 @@ def variational_terms(model, obs, actions, mean, log_var, n_samples: int) -> dic
     nd, k = len(model.obs_shape), actions.shape[1]
     A = model.dynamics.A
     mu_t, std_t = mean[:, 0], torch.exp(0.5 * log_var[:, 0])
-    means, mu = [], mu_t
-    for j in range(k):
-        mu = model.dynamics(mu, actions[:, j])
-        means.append(mu)
-    means = torch.stack(means, dim=1)                                         # (B, k, n_z)
+    means = model.dynamics.rollout(mu_t, actions)                             # (B, k, n_z)
     powers = [A]
     for _ in range(k - 1):
         powers.append(A @ powers[-1])

@@ -1,36 +1,41 @@
-"""Model files: `save_model` writes one atomically, `load_model` reads it back safely.
+"""Model files: a torch.save'd dict of plain types and tensors, written atomically and read
+with weights_only=True.
 
-A file is a torch.save'd dict of plain types and tensors, read with weights_only=True:
-{"format": FORMAT, "version": 1, "kind", "env", "obs_shape", "action_dim", "config",
-"state_dict"}. The state dict holds the codebook and the training observations of AD/VAD.
+{"format": FORMAT, "version": VERSION, "kind", "world" (WorldSpec.as_dict), "config",
+"state_dict", "history", "checksum"}: the checksum is a SHA-256 of every tensor's name,
+dtype, shape and bytes, because torch's zip reader does not notice damaged tensor bytes.
 """
 from __future__ import annotations
 
-import os
-import tempfile
+import hashlib
 
 import torch
 
-from .latent_models import LatentModel, build_model
+from ..files import atomic_write
 
-FORMAT, VERSION = "tvad_mini.model", 1
+FORMAT, VERSION = "tvad_mini.model", 2
 
 
-def save_model(model: LatentModel, path) -> None:
-    """Write `model` to `path` (a temporary file in the same folder, renamed into place)."""
-    payload = {"format": FORMAT, "version": VERSION, "kind": model.kind, "env": model.env_name,
-               "obs_shape": list(model.obs_shape), "action_dim": model.action_dim,
-               "config": dict(model.config), "state_dict": model.state_dict(),
-               "history": {name: [float(v) for v in values] for name, values in model.history.items()}}
-    path = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    with tempfile.NamedTemporaryFile(dir=folder, suffix=".pt.tmp", delete=False) as tmp:
-        torch.save(payload, tmp)
-    os.replace(tmp.name, path)
+def tensor_checksum(state: dict) -> str:
+    """SHA-256 (hex) of a state dict's tensors, in key order."""
+    digest = hashlib.sha256()
+    for name in sorted(state):
+        tensor = state[name].detach().cpu().contiguous()
+        digest.update(f"{name}|{tensor.dtype}|{tuple(tensor.shape)}|".encode())
+        digest.update(tensor.numpy().tobytes())
+    return digest.hexdigest()
+
+
+def write_payload(payload: dict, path) -> None:
+    """Write a model's payload (without format tags) to `path` atomically."""
+    with atomic_write(path) as file:
+        torch.save({"format": FORMAT, "version": VERSION, **payload,
+                    "checksum": tensor_checksum(payload["state_dict"])}, file)
 
 
 def read_payload(path) -> dict:
-    """The checked dict of a model file; ValueError for an unreadable or foreign file."""
+    """The checked payload of a model file; FileNotFoundError for a missing file, ValueError
+    for an unreadable, foreign or damaged one."""
     try:
         payload = torch.load(path, map_location="cpu", weights_only=True)
     except FileNotFoundError:
@@ -41,20 +46,9 @@ def read_payload(path) -> dict:
         raise ValueError(f"{path} is not a tvad_mini model file (no {FORMAT!r} format tag)")
     if payload.get("version") != VERSION:
         raise ValueError(f"{path} has model file version {payload.get('version')!r}; this library reads {VERSION}")
+    state = payload.get("state_dict")
+    if not isinstance(state, dict) or not all(isinstance(t, torch.Tensor) for t in state.values()):
+        raise ValueError(f"{path} holds a damaged tvad_mini model: no state dict of tensors")
+    if payload.get("checksum") != tensor_checksum(state):
+        raise ValueError(f"{path} holds a damaged tvad_mini model: its weights do not match their checksum")
     return payload
-
-
-def load_model(path) -> LatentModel:
-    """Rebuild the model saved at `path`: same kind, config, env name and weights."""
-    payload = read_payload(path)
-    try:
-        model = build_model(payload["kind"], tuple(payload["obs_shape"]), payload["action_dim"],
-                            payload["env"], **payload["config"])
-        state = payload["state_dict"]
-        if model.decoder_only and "train_obs" in state:
-            model.attach_stored(state["codebook.mean"], state["train_obs"])
-        model.load_state_dict(state)
-        model.history = {str(name): [float(v) for v in values] for name, values in payload.get("history", {}).items()}
-    except (KeyError, RuntimeError, TypeError, ValueError) as err:
-        raise ValueError(f"{path} holds a damaged tvad_mini model: {err}") from err
-    return model.eval()

@@ -1,0 +1,99 @@
+"""The library's shape: no import cycle, models/ below everything that uses it, torch's
+process-wide settings made once at import."""
+import ast
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+
+import tvad_mini as tv
+
+PACKAGE = Path(tv.__file__).resolve().parent
+
+
+def module_name(path: Path) -> str:
+    parts = ("tvad_mini",) + path.relative_to(PACKAGE).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def resolve(importer: str, is_package: bool, level: int, name: str | None) -> str:
+    base = importer.split(".") if is_package else importer.split(".")[:-1]
+    base = base[:len(base) - (level - 1)] if level > 1 else base
+    return ".".join(base + ([name] if name else []))
+
+
+def import_graph() -> dict[str, set[str]]:
+    """Every tvad_mini module -> the tvad_mini modules it imports (anywhere in the file)."""
+    modules = {module_name(p): p for p in PACKAGE.rglob("*.py")}
+    graph = {}
+    for name, path in modules.items():
+        targets = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                base = resolve(name, path.name == "__init__.py", node.level, node.module) if node.level else node.module
+                for alias in node.names:     # `from . import x` may name a submodule
+                    candidate = f"{base}.{alias.name}"
+                    targets.add(candidate if candidate in modules else base)
+            elif isinstance(node, ast.Import):
+                targets.update(alias.name for alias in node.names)
+        graph[name] = {t for t in targets if t in modules and t != name}
+    return graph
+
+
+def test_no_import_cycle():
+    graph = import_graph()
+    done, path = set(), []
+
+    def visit(node):
+        if node in path:
+            raise AssertionError("import cycle: " + " -> ".join(path[path.index(node):] + [node]))
+        if node in done:
+            return
+        path.append(node)
+        for target in sorted(graph[node]):
+            visit(target)
+        path.pop()
+        done.add(node)
+
+    for node in sorted(graph):
+        visit(node)
+
+
+def test_models_import_nothing_from_above():
+    below = {"tvad_mini.arrays", "tvad_mini.files", "tvad_mini.settings"}
+    for name, targets in import_graph().items():
+        if name.startswith("tvad_mini.models"):
+            outside = {t for t in targets if not t.startswith("tvad_mini.models")} - below
+            assert not outside, f"{name} imports {sorted(outside)}"
+
+
+def threads_after_import(env: dict) -> subprocess.CompletedProcess:
+    code = "import tvad_mini, torch; print(torch.get_num_threads())"
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env={k: v for k, v in {**os.environ, **env}.items() if v is not None})
+
+
+def test_one_torch_thread_by_default_and_tvad_threads_overrides():
+    assert threads_after_import({"TVAD_THREADS": None}).stdout.strip() == "1"
+    assert threads_after_import({"TVAD_THREADS": "2"}).stdout.strip() == "2"
+    bad = threads_after_import({"TVAD_THREADS": "many"})
+    assert bad.returncode != 0 and "TVAD_THREADS" in bad.stderr
+
+
+def test_library_functions_leave_the_thread_count_alone(env):
+    before = torch.get_num_threads()
+    try:
+        torch.set_num_threads(2)
+        data = tv.collect(env, 6, 4, seed=0)
+        model = tv.make_model("ad", env, hidden=8)
+        tv.train(model, data, steps=2, progress=False)
+        model.embed(data.obs[:2, 0])
+        tracker = tv.LatentTracker(model, n_candidates=4)
+        tracker.reset(data.obs[:2, 0])
+        tracker.update(np.zeros((2, 2)), data.obs[:2, 1])
+        assert torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(before)

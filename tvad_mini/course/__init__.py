@@ -1,0 +1,8 @@
+"""The course machinery: exercises generated from solutions (`exercises`), plain-words grading
+(`grading`), and one grader module per problem set (`ps01_aliasing` ... `ps05_latent_analysis`),
+each named like its notebook in solutions/."""
+from .exercises import RAISES, ROOT, generate_exercises, make_exercise, set_number, stale_exercises
+from .grading import CheckFailed, check_against_reference, describe_difference
+
+__all__ = ["CheckFailed", "RAISES", "ROOT", "check_against_reference", "describe_difference", "generate_exercises",
+           "make_exercise", "set_number", "stale_exercises"]

@@ -1,0 +1,40 @@
+"""Where tvad_mini keeps files, and how it writes them: atomically, or not at all.
+
+The cache folder is $TVAD_CACHE if set, else ~/.cache/tvad_mini.
+"""
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from pathlib import Path
+
+
+def cache_dir() -> Path:
+    """$TVAD_CACHE if set, else ~/.cache/tvad_mini (not created here)."""
+    return Path(os.environ.get("TVAD_CACHE") or Path.home() / ".cache" / "tvad_mini")
+
+
+@contextlib.contextmanager
+def atomic_write(path, mode: str = "wb"):
+    """Open a temporary file beside `path` for writing; on success it replaces `path`.
+
+    On any exception (KeyboardInterrupt included) the temporary file is removed and `path`
+    is left as it was. The file gets the permissions a plain open() would give (umask).
+    A missing folder raises FileNotFoundError naming `path`.
+    """
+    path = Path(path)
+    if not path.parent.is_dir():
+        raise FileNotFoundError(f"cannot write {path}: the folder {path.parent} does not exist")
+    handle, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(handle, mode) as file:
+            yield file
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.remove(tmp)
+        raise
