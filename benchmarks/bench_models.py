@@ -12,8 +12,8 @@ import torch
 import tvad_mini as tv
 from tvad_mini.models import make_model
 from tvad_mini.models.search import SearchConfig
-from tvad_mini.pretrained import recipe, recipe_data
-from tvad_mini.train import train
+from tvad_mini.recipes import recipe, recipe_data
+from tvad_mini.training import train
 
 
 def best_time(fn, repeats: int = 20) -> float:

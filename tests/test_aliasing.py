@@ -72,7 +72,10 @@ def test_diverging_pair(env):
     pair, u = aliasing.diverging_pair(env)
     assert not np.array_equal(pair[0], pair[1])
     assert np.array_equal(env.observe(pair[:1]), env.observe(pair[1:]))
-    after = env.observe(env.step(pair, np.stack([u, u])))
+    assert env.observe(pair[:1]).any()                                      # the shared imprint shows contact
+    after_states = env.step(pair, np.stack([u, u]))
+    np.testing.assert_array_equal(after_states, pair + u)                    # no wall stops either
+    after = env.observe(after_states)
     assert not np.array_equal(after[0], after[1])
     with pytest.raises(ValueError, match="no aliased pair"):
         aliasing.diverging_pair(env, actions=np.zeros((1, 2)))

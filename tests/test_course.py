@@ -313,3 +313,12 @@ def test_median_time_check():
         ps05_latent_analysis.check_median_time(no_warm_up)
     with pytest.raises(course.CheckFailed, match="median_time"):
         ps05_latent_analysis.check_median_time(mean_not_median)
+
+
+def test_a_failed_check_shows_its_message_not_a_traceback():
+    """Jupyter shows _render_traceback_ instead of the frames of the grading code."""
+    with pytest.raises(course.CheckFailed) as failed:
+        ps01_aliasing.check_observe_state(lambda x, y: np.zeros((8, 12), np.float32))
+    lines = failed.value._render_traceback_()
+    assert len(lines) == 1 and "observe_state(" in lines[0] and "is not right" in lines[0]
+    assert "<ndarray of shape (2, 2): [[1.0, 2.0], [3.0, 4.0]]>" == course.grading._short(np.array([[1, 2], [3, 4]]))

@@ -65,5 +65,18 @@ def test_mismatched_arrays_are_refused():
 
 
 def test_bad_sizes(env):
-    with pytest.raises(ValueError, match="n_traj and horizon"):
+    with pytest.raises(ValueError, match="n_traj"):
         tv.collect(env, 0, 5)
+
+
+def test_policies(env):
+    inside = tv.collect(env, 200, 10, seed=0)                       # "in_bounds" by default
+    clipped = tv.collect(env, 200, 10, seed=0, policy="uniform")
+    moved = lambda d: d.states[:, 1:] - d.states[:, :-1]           # noqa: E731
+    np.testing.assert_array_equal(moved(inside), inside.actions)    # no move is stopped by a wall
+    assert np.mean(np.any(moved(clipped) != clipped.actions, axis=-1)) > 0.2
+    np.testing.assert_array_equal(tv.collect(env, 20, 5, seed=3).actions, tv.collect(env, 20, 5, seed=3).actions)
+    with pytest.raises(ValueError, match="policy"):
+        tv.collect(env, 5, 5, policy="random")
+    with pytest.raises(ValueError, match="n_traj"):
+        tv.collect(env, 2.5, 5)

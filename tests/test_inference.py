@@ -9,7 +9,7 @@ from tvad_mini.models import make_model
 from tvad_mini.models.search import EMBED_SEARCH, SearchConfig
 from tvad_mini.tables import error_table
 from tvad_mini.tracking import LatentTracker
-from tvad_mini.train import train
+from tvad_mini.training import train
 
 
 @pytest.fixture(scope="module")
@@ -168,3 +168,34 @@ def test_refine_stops_when_converged(ad):
     # an enormous tolerance counts every step as converged: it stops after `patience` steps
     assert torch.equal(refine(decoder, z0, obs, 20, 0.1, tol=1e9, patience=2), refine(decoder, z0, obs, 2, 0.1))
     assert not torch.equal(refine(decoder, z0, obs, 2, 0.1), full)
+
+
+def test_history_errors(ad, env, data):
+    from tvad_mini.evaluate import history_errors
+    ae = make_model("ae", env, hidden=16)
+    train(ae, data, progress=False, steps=2)
+    plain = prediction_errors(ae, data[:6], horizons=(1, 3))
+    with_history = history_errors(ae, data[:6], horizons=(1, 3))
+    assert with_history == {h: plain[h] for h in (1, 3)}             # an encoder's tracker just encodes
+    again = history_errors(ad, data[:6], horizons=(1, 3), n_candidates=8, search=SearchConfig(steps=3))
+    assert again == history_errors(ad, data[:6], horizons=(1, 3), n_candidates=8, search=SearchConfig(steps=3))
+    assert set(again) == {1, 3} and all(0 <= v <= 1 for v in again.values())
+    with pytest.raises(ValueError, match="horizons"):
+        history_errors(ad, data[:6], horizons=(0,))
+
+
+def test_unaliased_exactness_counts_one_step_predictions(ad, env, data):
+    from tvad_mini.aliasing import aliased_in_world
+    from tvad_mini.evaluate import unaliased_exactness
+    subset = data[:5]
+    got = unaliased_exactness(env, ad, subset)
+    hits = []
+    for n in range(subset.n_traj):                    # the same count, one transition at a time
+        for t in range(subset.horizon):
+            x = subset.obs[n, t][None]
+            if aliased_in_world(env, x)[0]:
+                continue
+            z = ad.dynamics(ad.embed(x), torch.as_tensor(subset.actions[n, t][None], dtype=torch.float32))
+            with torch.no_grad():
+                hits.append(bool(((ad.decode(z)[0] > 0.5) == (torch.as_tensor(subset.obs[n, t + 1]) > 0.5)).all()))
+    assert got == pytest.approx(np.mean(hits))

@@ -8,7 +8,7 @@ import tvad_mini as tv
 from tvad_mini.models import load_model, make_model
 from tvad_mini.models.decoder import Decoder
 from tvad_mini.models.loss import loss_terms, propagated_diag_kl, standard_normal_kl
-from tvad_mini.train import train
+from tvad_mini.training import train
 
 KINDS = ["ae", "e2c", "ad", "vad"]
 

@@ -70,3 +70,22 @@ def test_bad_input_names_the_argument(env, call, match):
 def test_unknown_world():
     with pytest.raises(ValueError, match="unknown world 'nope'"):
         tv.make_env("nope")
+
+
+def test_full_window_sees_every_state_apart():
+    full = tv.make_env("moving_block", window="full")
+    assert full.obs_shape == (20, 20) and full.settings == {"window": "full"}
+    obs = full.observe(full.all_states())
+    assert obs.shape == (162, 20, 20) and len(tv.aliasing.aliasing_classes(obs)) == 162
+    np.testing.assert_array_equal(obs, full.render(full.all_states()))
+    with pytest.raises(ValueError, match="window"):
+        tv.make_env("moving_block", window="wide")
+
+
+def test_in_bounds_actions_never_hit_a_wall(env):
+    states = np.repeat(env.all_states(), 20, axis=0)
+    actions = env.sample_actions_in_bounds(states, np.random.default_rng(0))
+    assert np.all(actions == np.round(actions)) and np.all(np.abs(actions) <= 3)
+    np.testing.assert_array_equal(env.step(states, actions), states + actions)        # nothing clipped
+    corner = env.sample_actions_in_bounds(np.zeros((2000, 2)), np.random.default_rng(1))
+    assert set(np.unique(corner[:, 0])) == {0, 1, 2, 3}                                # every allowed move, uniformly

@@ -10,16 +10,21 @@ from tvad_mini.tables import table1
 
 def fake_results():
     row = {"lqr_mean": 0.5, "lqr_std": 1.0, "lqr_success": 0.9, "mpc_mean": 0.4, "mpc_std": 0.8, "mpc_success": 0.95,
-           "reconstruction": 1e-3, "pred_1": 2e-3, "pred_5": 3e-3, "pred_10": 4e-3}
+           "reconstruction": 1e-3, "pred_1": 2e-3, "pred_5": 3e-3, "pred_10": 4e-3, "history_1": 1e-3,
+           "history_5": 2.5e-3, "history_10": 3.5e-3, "unaliased_exact": 0.987, "full_lqr_mean": 0.0,
+           "full_lqr_std": 0.0, "full_lqr_success": 1.0, "full_pred_1": 1.5e-3}
     return {"rows": {"ae": row, "vad": row}, "control": {"steps": 10}, "n_trials": 100, "encoder_floor": 9e-3}
 
 
 def test_table1_layout():
     table = table1(fake_results()).splitlines()
-    assert table[0].startswith("| Method | LQR Pose Error Mean | LQR Std | Reconstruction Error | Prediction Error 1 step")
-    assert table[2] == "| AE | 0.50 | 1.00 | 1.00e-03 | 2.00e-3 | 3.00e-3 | 4.00e-3 |"
-    assert table[3].startswith("| VAD (ours) |")
-    assert any(line.startswith("| VAD (ours) | 0.40 | 0.80 | 90% | 95% |") for line in table)
+    assert table[2].startswith("| Method | LQR Pose Error Mean | LQR Std | Reconstruction Error | Prediction Error 1 step")
+    # ours, then the paper's Table 1 in brackets
+    assert table[4] == ("| AE | 0.50 (2.13) | 1.00 (4.36) | 1.00e-03 (2.21e-03) | 2.00e-3 (21.19e-3) | 3.00e-3 (318.40e-3) "
+                        "| 4.00e-3 (1045.30e-3) |")
+    assert table[5].startswith("| VAD (ours) | 0.50 (0.53) |")
+    assert "| VAD (ours) | 1.00e-3 | 2.50e-3 | 3.50e-3 | 98.7% | 90% | 0.40 | 0.80 | 95% |" in table
+    assert "| VAD (ours) | 0.50 | 90% | 0.00 | 100% | 1.50e-3 |" in table
 
 
 def test_unknown_task():
@@ -33,7 +38,7 @@ def test_quick_run_writes_table_json_and_figures(tmp_path, capsys):
     assert main(["reproduce", "moving-block", "--quick", "--no-progress", "--out", str(tmp_path),
                  "--json", str(tmp_path / "table1.json")]) == 0
     printed = capsys.readouterr().out
-    assert "| VAD (ours) |" in printed and "MPC Pose Error Mean" in printed
+    assert "| VAD (ours) |" in printed and "MPC Pose Error Mean" in printed and "full window" in printed
     numbers = json.loads((tmp_path / "table1.json").read_text())
     assert numbers["quick"] is True and set(numbers["rows"]) == {"ae", "e2c", "ad", "vad"}
     for row in numbers["rows"].values():

@@ -70,17 +70,24 @@ def test_models_import_nothing_from_above():
             assert not outside, f"{name} imports {sorted(outside)}"
 
 
-def threads_after_import(env: dict) -> subprocess.CompletedProcess:
-    code = "import tvad_mini, torch; print(torch.get_num_threads())"
+def threads_after(statement: str, env: dict) -> subprocess.CompletedProcess:
+    code = f"{statement}; import torch; print(torch.get_num_threads(), torch.get_num_interop_threads() > 0)"
     return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           env={k: v for k, v in {**os.environ, **env}.items() if v is not None})
 
 
 def test_one_torch_thread_by_default_and_tvad_threads_overrides():
-    assert threads_after_import({"TVAD_THREADS": None}).stdout.strip() == "1"
-    assert threads_after_import({"TVAD_THREADS": "2"}).stdout.strip() == "2"
-    bad = threads_after_import({"TVAD_THREADS": "many"})
+    for entry in ("import tvad_mini as tv; tv.make_model", "from tvad_mini.models.decoder import Decoder",
+                  "import tvad_mini.tracking", "import tvad_mini.envs"):
+        assert threads_after(entry, {"TVAD_THREADS": None}).stdout.split()[0] == "1", entry
+    assert threads_after("import tvad_mini as tv; tv.LQR", {"TVAD_THREADS": "2"}).stdout.split()[0] == "2"
+    bad = threads_after("import tvad_mini.models", {"TVAD_THREADS": "many"})
     assert bad.returncode != 0 and "TVAD_THREADS" in bad.stderr
+
+
+def test_help_does_not_load_torch():
+    code = "import sys; from tvad_mini.__main__ import build_parser; build_parser(); print('torch' in sys.modules)"
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout.strip() == "False"
 
 
 def test_library_functions_leave_the_thread_count_alone(env):
@@ -97,3 +104,14 @@ def test_library_functions_leave_the_thread_count_alone(env):
         assert torch.get_num_threads() == 2
     finally:
         torch.set_num_threads(before)
+
+
+def test_public_names_survive_importing_every_module():
+    """tvad_mini loads its public names lazily; no submodule may share a name with one of them,
+    or importing that submodule would replace the function on the package."""
+    import importlib
+    import types
+    for name in import_graph():
+        importlib.import_module(name)
+    for name in tv._EXPORTS:
+        assert not isinstance(getattr(tv, name), types.ModuleType), name

@@ -5,8 +5,8 @@ import torch
 
 import tvad_mini as tv
 from tvad_mini.models import make_model
-from tvad_mini.pretrained import cache_path, recipe, recipe_data
-from tvad_mini.train import train
+from tvad_mini.recipes import cache_path, recipe, recipe_data
+from tvad_mini.training import train
 
 
 @pytest.fixture(scope="module")

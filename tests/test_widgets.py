@@ -72,9 +72,10 @@ def test_noise_explorer_callbacks():
     for kind in ("ad", "vad"):
         models[kind] = tv.make_model(kind, env, hidden=32)
         tv.train(models[kind], data, seed=0, progress=False, steps=10)
-    fig, result = widgets.show_noise_inference(models, 0.05, n_entries=20)
-    assert len(fig.axes) == 2 and result["vad"]["_inferred"][0].shape == (20, 2)
+    result = tv.analysis.noise_sensitivity(models, levels=[0.05, 0.5], n_entries=20)
+    fig = viz.plot_noise_inference(result, 1)
+    assert len(fig.axes) == 2 and result["vad"]["_inferred"][1].shape == (20, 2)
     plt.close(fig)
-    box = widgets.noise_explorer(models)
+    box = widgets.noise_explorer(models, n_entries=20)
     box.children[0].value = 0.5
     plt.close("all")

@@ -1,40 +1,41 @@
 """tvad-mini: geometric aliasing in tactile control, after the TactileVAD paper.
 
-Importing tvad_mini sets torch's process-wide settings once: 1 thread (or $TVAD_THREADS),
-because these small models run slower on 2 threads as soon as anything else (a browser, a
-second kernel) uses a core; and denormal floats flushed to zero, because tiny Adam moments
-late in training otherwise make each CPU op several times slower. No library function
-changes either setting afterwards.
+The public names below load their module on first use, so `import tvad_mini` (and
+`python -m tvad_mini --help`) stays fast. torch's process-wide settings are made once, when
+tvad_mini first loads torch (tvad_mini.runtime).
 """
-import os
-
-import torch
+import importlib
 
 from .version import __version__
 
+# public name -> the module that defines it
+_EXPORTS = {
+    "ClosedLoopResult": "trials", "closed_loop": "trials",
+    "LQR": "control", "MPC": "control", "latent_lqr": "control",
+    "Trajectories": "data", "collect": "data",
+    "make_env": "envs",
+    "prediction_errors": "evaluate",
+    "SearchConfig": "models", "load_model": "models", "make_model": "models",
+    "pretrained": "recipes", "recipe_data": "recipes",
+    "error_table": "tables",
+    "LatentTracker": "tracking",
+    "TrainConfig": "training", "train": "training",
+}
+_SUBMODULES = ("aliasing", "analysis", "course", "evaluate", "tables", "viz", "widgets")
 
-def _torch_threads() -> int:
-    value = os.environ.get("TVAD_THREADS", "1")
-    if not value.isdigit() or int(value) < 1:
-        raise ValueError(f"TVAD_THREADS must be a whole number >= 1, got {value!r}")
-    return int(value)
+__all__ = sorted([*_EXPORTS, *_SUBMODULES, "__version__"])
 
 
-torch.set_flush_denormal(True)   # first: torch's worker threads copy the flag when they start
-torch.set_num_threads(_torch_threads())
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
+    elif name in _SUBMODULES:
+        value = importlib.import_module(f".{name}", __name__)
+    else:
+        raise AttributeError(f"module 'tvad_mini' has no attribute {name!r}")
+    globals()[name] = value
+    return value
 
-from . import aliasing  # noqa: E402
-from .closed_loop import ClosedLoopResult, closed_loop  # noqa: E402
-from .control import LQR, MPC, latent_lqr  # noqa: E402
-from .data import Trajectories, collect  # noqa: E402
-from .envs import make_env  # noqa: E402
-from .evaluate import prediction_errors  # noqa: E402
-from .models import SearchConfig, load_model, make_model  # noqa: E402
-from .pretrained import pretrained, recipe_data  # noqa: E402
-from .tables import error_table  # noqa: E402
-from .tracking import LatentTracker  # noqa: E402
-from .train import TrainConfig, train  # noqa: E402
 
-__all__ = ["ClosedLoopResult", "LQR", "LatentTracker", "MPC", "SearchConfig", "TrainConfig", "Trajectories",
-           "__version__", "aliasing", "closed_loop", "collect", "error_table", "latent_lqr", "load_model", "make_env",
-           "make_model", "prediction_errors", "pretrained", "recipe_data", "train"]
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -1,15 +1,19 @@
-"""Command line: `python -m tvad_mini --help` lists the commands."""
+"""Command line: `python -m tvad_mini --help` lists the commands.
+
+Each command imports what it needs when it runs, so --help answers at once.
+"""
 from __future__ import annotations
 
 import argparse
 import sys
 from pathlib import Path
 
-from . import course
+from .files import REPOSITORY
 
 
 def exercises(args) -> int:
     """Generate exercises/ from solutions/, or with --check report stale ones."""
+    from . import course
     if args.check:
         stale = course.stale_exercises(args.solutions, args.exercises)
         for name in stale:
@@ -43,20 +47,23 @@ def reproduce(args) -> int:
     return 0
 
 
+TASKS = {"moving-block": "Table 1 with LQR and MPC rows", "latent-analysis": "Fig. B.4, Tables 4 and 5"}
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m tvad_mini", description=__doc__)
+    parser = argparse.ArgumentParser(prog="python -m tvad_mini",
+                                     description="tvad-mini: geometric aliasing in tactile control, after TactileVAD.")
     commands = parser.add_subparsers(dest="command", required=True, metavar="command")
     ex = commands.add_parser("exercises", help="generate exercises/ from solutions/ (--check: only compare)")
     ex.add_argument("--check", action="store_true", help="exit 1 if exercises/ is out of date")
-    ex.add_argument("--solutions", default=course.ROOT / "solutions", help="folder of solution notebooks")
-    ex.add_argument("--exercises", default=course.ROOT / "exercises", help="folder to write exercises to")
+    ex.add_argument("--solutions", default=REPOSITORY / "solutions", help="folder of solution notebooks")
+    ex.add_argument("--exercises", default=REPOSITORY / "exercises", help="folder to write exercises to")
     ex.set_defaults(run=exercises)
     fig = commands.add_parser("figures", help="write the README's figures (computed, not drawn by hand)")
-    fig.add_argument("--out", default=course.ROOT / "docs", help="folder for the PNG files")
+    fig.add_argument("--out", default=REPOSITORY / "docs", help="folder for the PNG files")
     fig.set_defaults(run=figures)
-    rep = commands.add_parser("reproduce", help="measure the paper's tables on our simulations (Tables 1, 4, 5)")
-    rep.add_argument("task", choices=["moving-block", "latent-analysis"],
-                     help="moving-block: Table 1 with LQR and MPC rows; latent-analysis: Fig. B.4, Tables 4 and 5")
+    rep = commands.add_parser("reproduce", help="measure the paper's tables on our simulations")
+    rep.add_argument("task", choices=list(TASKS), help="; ".join(f"{k}: {v}" for k, v in TASKS.items()))
     rep.add_argument("--quick", action="store_true", help="quarter-length training, 30 trials: a smoke run, not the reference numbers")
     rep.add_argument("--out", default=None, help="folder for the figures")
     rep.add_argument("--json", default=None, help="file for the numbers as JSON")

@@ -105,12 +105,14 @@ def encoder_floor_curve(data: Trajectories, max_history: int = 5) -> np.ndarray:
     return np.array([encoder_floor(data, k, first_step=max_history - 1) for k in range(1, max_history + 1)])
 
 
-def diverging_pair(env, actions=None) -> tuple[np.ndarray, np.ndarray]:
-    """The first aliased pair of states s1 != s2 (obs(s1) == obs(s2)) and an action u after
-    which their observations differ, in a discrete world (the paper's Fig. 4).
+def diverging_pairs(env, actions=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every aliased pair of a discrete world with diverging futures: states s1 != s2 whose
+    shared observation shows contact (is not blank), and an action u that moves both without a
+    wall stopping either, after which their observations differ.
 
     actions: candidate actions (m, action_dim), default every integer action of the box.
-    Returns (pair (2, state_dim), u (action_dim,)); ValueError if there is none.
+    Returns pairs (P, 2, state_dim), actions (P, action_dim) and the number of pixels in which
+    the two next observations differ (P,), one row per (pair, action).
     """
     if actions is None:
         grid = [np.arange(lo, hi + 1) for lo, hi in zip(env.action_low.astype(int), env.action_high.astype(int))]
@@ -118,16 +120,27 @@ def diverging_pair(env, actions=None) -> tuple[np.ndarray, np.ndarray]:
     actions = np.asarray(actions, dtype=np.float64)
     states = env.all_states()
     obs = env.observe(states)
-    for members in aliasing_classes(obs):
-        for a, i in enumerate(members):
-            for j in members[a + 1:]:
-                pairs = np.repeat(states[[i, j]][None], len(actions), axis=0)       # (m, 2, ds)
-                after = env.observe(env.step(pairs.reshape(-1, env.state_dim), np.repeat(actions, 2, axis=0)))
-                after = after.reshape(len(actions), 2, -1)
-                differs = np.any(after[:, 0] != after[:, 1], axis=1)
-                if differs.any():
-                    return states[[i, j]], actions[np.argmax(differs)]
-    raise ValueError("no aliased pair of states has diverging futures under these actions")
+    pairs = np.array([(a, b) for members in aliasing_classes(obs) if obs[members[0]].any()
+                      for k, a in enumerate(members) for b in members[k + 1:]], dtype=np.int64).reshape(-1, 2)
+    starts = np.repeat(states[pairs.ravel()], len(actions), axis=0)                   # (2 * P * m, ds)
+    moves = np.tile(actions, (2 * len(pairs), 1))
+    after = env.step(starts, moves)
+    free = np.all(after == starts + env.applied_actions(moves), axis=1).reshape(len(pairs), 2, len(actions)).all(1)
+    seen = env.observe(after).reshape(len(pairs), 2, len(actions), -1)
+    differ = np.where(free, (seen[:, 0] != seen[:, 1]).sum(-1), 0)                    # (P, m) pixels
+    p, a = np.nonzero(differ)
+    return states[pairs[p]], actions[a], differ[p, a]
+
+
+def diverging_pair(env, actions=None) -> tuple[np.ndarray, np.ndarray]:
+    """The clearest of the diverging_pairs (the paper's Fig. 4): the first whose next
+    observations differ in the most pixels. Returns (pair (2, state_dim), u (action_dim,));
+    ValueError if there is none."""
+    pairs, moves, differ = diverging_pairs(env, actions)
+    if len(pairs) == 0:
+        raise ValueError("no aliased pair of states has diverging futures under these actions")
+    best = int(np.argmax(differ))
+    return pairs[best], moves[best]
 
 
 def history_oracle_hits(env, data: Trajectories, index, n_actions: int = 3) -> np.ndarray:

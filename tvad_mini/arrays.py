@@ -9,6 +9,8 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from . import runtime  # noqa: F401  (torch's thread count and denormal flush, set once)
+
 
 def describe(shape) -> str:
     """A shape spec as text: (None, 2) -> "(n, 2)"; str entries name a free axis."""

@@ -8,6 +8,7 @@ import numpy as np
 
 from .envs.base import Env, as_rng
 from .files import atomic_write
+from .settings import check_count
 
 
 @dataclass(frozen=True)
@@ -77,18 +78,29 @@ class Trajectories:
         return cls(arrays["states"], arrays["obs"], arrays["actions"])
 
 
-def collect(env: Env, n_traj: int, horizon: int, seed: int = 0) -> Trajectories:
-    """Roll out `n_traj` trajectories of `horizon` uniformly random actions from random states.
+POLICIES = ("in_bounds", "uniform")
 
-    All trajectories advance together, one batched `env.step` per time step.
+
+def collect(env: Env, n_traj: int, horizon: int, seed: int = 0, policy: str = "in_bounds") -> Trajectories:
+    """Roll out `n_traj` trajectories of `horizon` random actions from random states.
+
+    policy "in_bounds": each action is uniform among those that keep the state inside its
+    bounds (env.sample_actions_in_bounds), so no step is stopped by a wall, which linear
+    latent dynamics could not represent; "uniform": actions uniform in the whole box, and
+    the world clips. All trajectories advance together, one batched `env.step` per time step.
     """
-    if int(n_traj) < 1 or int(horizon) < 1:
-        raise ValueError(f"n_traj and horizon must be >= 1, got {n_traj} and {horizon}")
+    check_count("n_traj", n_traj)
+    check_count("horizon", horizon)
+    if policy not in POLICIES:
+        raise ValueError(f"policy must be one of {POLICIES}, got {policy!r}")
     rng = as_rng(seed)
     states = [env.sample_states(n_traj, rng)]
     actions = []
     for _ in range(horizon):
-        actions.append(env.sample_actions(n_traj, rng))
+        if policy == "in_bounds":
+            actions.append(env.sample_actions_in_bounds(states[-1], rng))
+        else:
+            actions.append(env.sample_actions(n_traj, rng))
         states.append(env.step(states[-1], actions[-1]))
     states = np.stack(states, axis=1)
     obs = env.observe(states.reshape(-1, env.state_dim)).reshape(n_traj, horizon + 1, *env.obs_shape)

@@ -13,21 +13,48 @@ from .aliasing import aliased_in_world
 from .data import Trajectories
 from .models.latent_models import LatentModel
 from .tracking import TRACKER_SEARCH, LatentTracker
-from .train import same_obs
+from .training import same_obs
 
 
 @torch.no_grad()
 def prediction_errors(model: LatentModel, test_data: Trajectories, horizons=(1, 5, 10)) -> dict:
     """{"reconstruction": MSE of decode(embed(x_t)) to x_t over all test observations,
     h: MSE of the h-step prediction decode(A^h z_t + ...) to x_{t+h} over every start t
-    with t + h <= T}, z_t = model.embed(x_t)."""
-    n, t1 = test_data.obs.shape[:2]
-    if max(horizons) > t1 - 1:
-        raise ValueError(f"horizons must be <= the test horizon {t1 - 1}, got {max(horizons)}")
-    obs = torch.as_tensor(test_data.obs, dtype=torch.float32)
-    actions = torch.as_tensor(test_data.actions, dtype=torch.float32)
+    with t + h <= T}, z_t = model.embed(x_t): the latent from x_t alone."""
+    obs, actions = test_tensors(model, test_data, horizons)
+    n, t1 = obs.shape[:2]
     z = model.embed(obs.reshape(n * t1, *model.obs_shape)).reshape(n, t1, -1)
-    errors = {"reconstruction": mse(model, z, obs)}
+    return {"reconstruction": mse(model, z, obs), **rollout_errors(model, z, obs, actions, horizons)}
+
+
+@torch.no_grad()
+def history_errors(model: LatentModel, test_data: Trajectories, horizons=(1, 5, 10),
+                   n_candidates: int = TRACKER_SEARCH.n_candidates, seed: int = 0, **tracker_options) -> dict:
+    """{h: MSE of the h-step prediction to x_{t+h} from the tracker's latent z_t} over every
+    start t with t + h <= T: z_t is causal, from x_0..x_t and u_0..u_{t-1} (LatentTracker,
+    all test trajectories at once; tracker_options are its other arguments). For AE/E2C the
+    tracker's latent is the encoder's, so these equal prediction_errors."""
+    obs, actions = test_tensors(model, test_data, horizons)
+    tracker = LatentTracker(model, n_candidates=n_candidates, seed=seed, **tracker_options)
+    z = [tracker.reset(obs[:, 0])]
+    for t in range(obs.shape[1] - 1 - min(horizons)):
+        z.append(tracker.update(actions[:, t], obs[:, t + 1]))
+    return rollout_errors(model, torch.stack(z, dim=1), obs, actions, horizons)
+
+
+def test_tensors(model: LatentModel, test_data: Trajectories, horizons) -> tuple[torch.Tensor, torch.Tensor]:
+    """obs (N, T+1, *obs_shape) and actions (N, T, n_u) as float32 tensors; ValueError for a
+    horizon outside 1..T."""
+    horizon = test_data.horizon
+    if min(horizons) < 1 or max(horizons) > horizon:
+        raise ValueError(f"horizons must be in 1..{horizon} (the test horizon), got {list(horizons)}")
+    return (torch.as_tensor(test_data.obs, dtype=torch.float32), torch.as_tensor(test_data.actions, dtype=torch.float32))
+
+
+def rollout_errors(model: LatentModel, z: torch.Tensor, obs: torch.Tensor, actions: torch.Tensor, horizons) -> dict:
+    """{h: MSE of decode(z_t rolled h steps) to x_{t+h}} for latents z (N, >= T+1-min(h), n_z)
+    at t = 0.., over every start t with t + h <= T."""
+    errors, t1 = {}, obs.shape[1]
     for h in horizons:
         starts = t1 - h                                                   # t = 0 .. T - h
         steps = torch.arange(starts)[:, None] + torch.arange(h)           # (starts, h)
@@ -106,3 +133,15 @@ def true_state_hits(model: LatentModel, train_data: Trajectories, test_data: Tra
 def exact_fraction(model: LatentModel, z: torch.Tensor, obs) -> float:
     """Fraction of rows whose decoding z (B, n_z), thresholded at 0.5, equals obs (B, *obs_shape)."""
     return float(decodes_exactly(model, z, obs).float().mean())
+
+
+@torch.no_grad()
+def unaliased_exactness(env, model: LatentModel, test_data: Trajectories) -> float:
+    """Where nothing is aliased, is the model right? Over the test transitions (x_t, u_t,
+    x_{t+1}) whose x_t no other state of the discrete world `env` shares: the fraction whose
+    one-step prediction decode(A embed(x_t) + B u_t), thresholded at 0.5, equals x_{t+1}."""
+    obs = test_data.obs[:, :-1].reshape(-1, *model.obs_shape)
+    keep = ~aliased_in_world(env, obs)
+    u = torch.as_tensor(test_data.actions.reshape(-1, model.action_dim)[keep], dtype=torch.float32)
+    predicted = model.dynamics(model.embed(obs[keep]), u)
+    return exact_fraction(model, predicted, test_data.obs[:, 1:].reshape(-1, *model.obs_shape)[keep])

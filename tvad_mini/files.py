@@ -10,6 +10,9 @@ import tempfile
 from pathlib import Path
 
 
+REPOSITORY = Path(__file__).resolve().parent.parent   # where notebooks/, solutions/ and exercises/ live
+
+
 def cache_dir() -> Path:
     """$TVAD_CACHE if set, else ~/.cache/tvad_mini (not created here)."""
     return Path(os.environ.get("TVAD_CACHE") or Path.home() / ".cache" / "tvad_mini")

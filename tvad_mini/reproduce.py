@@ -8,57 +8,80 @@ from pathlib import Path
 import matplotlib
 import matplotlib.pyplot as plt
 import numpy as np
+from tqdm.auto import tqdm
 
 from . import aliasing, tables, viz
 from .analysis import embedding_cost, latent_topology, noise_sensitivity, training_latents
-from .closed_loop import closed_loop, control_trials
+from .trials import closed_loop, control_trials
 from .control import LQR, MPC
-from .envs import make_env
-from .evaluate import prediction_errors
+from .evaluate import history_errors, prediction_errors, unaliased_exactness
 from .models import make_model
-from .pretrained import pretrained, recipe, recipe_data
+from .recipes import pretrained, recipe, recipe_data, recipe_env
 from .tables import NAMES
-from .train import train
+from .training import TrainConfig, train
 
 KINDS = ("ae", "e2c", "ad", "vad")
 CONTROL = {"steps": 10, "r": 0.1, "mpc_horizon": 10, "seed": 0}
+HORIZONS = (1, 5, 10)
 
 
-def moving_block_models(quick: bool, progress: bool) -> dict:
-    """The four reference models; with `quick`, trained for a quarter of the recipe's steps
-    (not cached, not the reference numbers)."""
+def task_models(task: str, quick: bool, progress: bool) -> dict:
+    """The four reference models of `task`; with `quick`, trained for a quarter of the recipe's
+    steps (not cached, not the reference numbers)."""
     if not quick:
-        return {kind: pretrained("moving_block", kind, progress=progress) for kind in KINDS}
-    env, (train_data, _) = make_env("moving_block"), recipe_data("moving_block")
+        return {kind: pretrained(task, kind, progress=progress) for kind in KINDS}
+    env, (train_data, _) = recipe_env(task), recipe_data(task)
     models = {}
     for kind in KINDS:
-        spec = recipe("moving_block", kind)
+        spec = recipe(task, kind)
         models[kind] = make_model(kind, env, **spec["config"])
-        options = {**spec["train"], "steps": max(1, spec["train"].get("steps", 1000) // 4)}
-        train(models[kind], train_data, seed=spec["seed"], progress=progress, **options)
+        config = TrainConfig.make(**spec["train"])
+        train(models[kind], train_data, seed=spec["seed"], progress=progress, config=config,
+              steps=max(1, config.steps // 4))
     return models
 
 
+def control_row(env, model, starts, goals, controllers=("lqr", "mpc")) -> tuple[dict, dict]:
+    """Closed-loop pose errors of `model` from starts to goals with each controller:
+    ({"lqr_mean", "lqr_std", "lqr_success", ...}, {controller: trajectory})."""
+    row, trajectories = {}, {}
+    for name in controllers:
+        controller = LQR(model, r=CONTROL["r"]) if name == "lqr" else \
+            MPC(model, horizon=CONTROL["mpc_horizon"], r=CONTROL["r"])
+        result = closed_loop(env, model, controller, starts, goals, CONTROL["steps"], seed=CONTROL["seed"])
+        row[f"{name}_mean"], row[f"{name}_std"] = float(result.errors.mean()), float(result.errors.std())
+        row[f"{name}_success"] = result.success_rate
+        trajectories[name] = result.trajectory
+    return row, trajectories
+
+
 def moving_block(quick: bool = False, progress: bool = True) -> dict:
-    """Table 1: LQR (and MPC) pose errors after 10 steps from random starts to unaliased goals,
-    reconstruction and 1/5/10-step prediction errors on the 500 test trajectories."""
+    """Table 1 on the 500 test trajectories: LQR (and MPC) pose errors after 10 steps from
+    random starts to unaliased goals; reconstruction and 1/5/10-step prediction errors from
+    embed(x_t) and from the tracker's latent (history); one-step exactness where nothing is
+    aliased; and the ablation with a sensor that sees the whole grid (no aliasing)."""
     start = time.perf_counter()
-    env = make_env("moving_block")
-    models = moving_block_models(quick, progress)
+    env, full = recipe_env("moving_block"), recipe_env("moving_block_full")
+    models = task_models("moving_block", quick, progress)
+    full_models = task_models("moving_block_full", quick, progress)
     _, test = recipe_data("moving_block")
+    _, full_test = recipe_data("moving_block_full")
+    if quick:
+        test, full_test = test[:100], full_test[:100]
     n_trials = 30 if quick else 100
     starts, goals = control_trials(env, n_trials, seed=CONTROL["seed"])
+    full_starts, full_goals = control_trials(full, n_trials, seed=CONTROL["seed"])
     rows, trajectories = {}, {}
-    for kind, model in models.items():
-        errors = prediction_errors(model, test[:100] if quick else test)
-        row = {"reconstruction": errors["reconstruction"], **{f"pred_{h}": errors[h] for h in (1, 5, 10)}}
-        for name, controller in (("lqr", LQR(model, r=CONTROL["r"])),
-                                 ("mpc", MPC(model, horizon=CONTROL["mpc_horizon"], r=CONTROL["r"]))):
-            result = closed_loop(env, model, controller, starts, goals, CONTROL["steps"], seed=CONTROL["seed"])
-            row[f"{name}_mean"], row[f"{name}_std"] = float(result.errors.mean()), float(result.errors.std())
-            row[f"{name}_success"] = result.success_rate
-            trajectories[(kind, name)] = result.trajectory
-        rows[kind] = row
+    for kind in tqdm(KINDS, desc="Table 1", disable=not progress):
+        model = models[kind]
+        errors, history = prediction_errors(model, test), history_errors(model, test)
+        row = {"reconstruction": errors["reconstruction"], **{f"pred_{h}": errors[h] for h in HORIZONS},
+               **{f"history_{h}": history[h] for h in HORIZONS},
+               "unaliased_exact": unaliased_exactness(env, model, test)}
+        control, trajectories[kind] = control_row(env, model, starts, goals)
+        full_control, _ = control_row(full, full_models[kind], full_starts, full_goals, controllers=("lqr",))
+        rows[kind] = {**row, **control, **{f"full_{k}": v for k, v in full_control.items()},
+                      "full_pred_1": prediction_errors(full_models[kind], full_test, (1,))[1]}
     return {"task": "moving-block", "quick": quick, "n_trials": n_trials, "control": CONTROL,
             "encoder_floor": aliasing.encoder_floor(test, 1), "rows": rows,
             "seconds": time.perf_counter() - start, "_models": models, "_trajectories": trajectories,
@@ -66,19 +89,24 @@ def moving_block(quick: bool = False, progress: bool = True) -> dict:
 
 
 def moving_block_figures(results: dict, out: Path) -> list[Path]:
-    """The latent spaces of the four models and one LQR-controlled trajectory per model."""
-    env, (train_data, _) = make_env("moving_block"), recipe_data("moving_block")
+    """The latent spaces of the four models with the colour key of the states, and the first
+    LQR trial of every model."""
+    env, (train_data, _) = recipe_env("moving_block"), recipe_data("moving_block")
     states = train_data.states.reshape(-1, 2)
-    fig, axes = plt.subplots(1, 4, figsize=(15, 3.6))
+    fig, axes = plt.subplots(1, 5, figsize=(17, 3.6), width_ratios=(1, 1, 1, 1, 0.7))
     for ax, (kind, model) in zip(axes, results["_models"].items()):
-        viz.plot_latent_space(training_latents(model, train_data), states, env, ax=ax, title=NAMES[kind])
+        viz.plot_latent_space(training_latents(model, train_data), states, env, ax=ax,
+                              title=f"{NAMES[kind]}: training latents")
+    viz.draw_colour_key(env, ax=axes[-1])
     fig.tight_layout()
     paths = [out / "moving_block_latents.png"]
     fig.savefig(paths[-1], dpi=80)
-    fig, axes = plt.subplots(1, 4, figsize=(15, 3.6))
+    fig, axes = plt.subplots(1, 4, figsize=(15, 3.8))
     for ax, kind in zip(axes, results["_models"]):
-        trajectory = results["_trajectories"][(kind, "lqr")]
-        viz.plot_controlled_trajectory(env, trajectory, 0, results["_goals"][0], ax=ax, title=f"{NAMES[kind]} + LQR")
+        viz.plot_controlled_trajectory(env, results["_trajectories"][kind]["lqr"], 0, results["_goals"][0], ax=ax,
+                                       title=f"{NAMES[kind]} + LQR, trial 0")
+    axes[0].legend(fontsize=7, loc="best")
+    fig.suptitle("The first of the Table 1 trials: the block's path from its start to an unaliased goal")
     fig.tight_layout()
     paths.append(out / "moving_block_control.png")
     fig.savefig(paths[-1], dpi=80)
@@ -90,7 +118,7 @@ def latent_analysis(quick: bool = False, progress: bool = True) -> dict:
     """Fig. B.4 topology scores, Table 5 (noise sensitivity, AD vs VAD) and Table 4 (embedding
     cost, encoder vs decoder-only) on the moving-block models."""
     start = time.perf_counter()
-    models = moving_block_models(quick, progress)
+    models = task_models("moving_block", quick, progress)
     train_data, test = recipe_data("moving_block")
     decoder_only = {kind: models[kind] for kind in ("ad", "vad")}
     observations = test.obs.reshape(-1, *models["ae"].obs_shape)
@@ -105,18 +133,20 @@ def latent_analysis(quick: bool = False, progress: bool = True) -> dict:
 def latent_figures(results: dict, out: Path) -> list[Path]:
     """Fig. B.4: for AD and VAD, the codebook coloured by state, the expected latents and the
     latents inferred from starts with 0.1 noise."""
-    env, noise = make_env("moving_block"), results["noise"]
+    env, noise = recipe_env("moving_block"), results["noise"]
     states = results["_train"].states.reshape(-1, 2)
     level = noise["levels"].index(0.1) if 0.1 in noise["levels"] else len(noise["levels"]) // 2
     fig, axes = plt.subplots(2, 3, figsize=(11, 7))
     for row, kind in zip(axes, ("ad", "vad")):
         model = results["_models"][kind]
         codebook = model.codebook.mean.detach().numpy()
-        viz.plot_latent_space(codebook, states, env, ax=row[0], title=f"{NAMES[kind]} codebook")
-        row[1].scatter(*noise[kind]["_z_gth"].T, s=5, c="k")
+        viz.plot_latent_space(codebook, states, env, ax=row[0], title=f"{NAMES[kind]} codebook (colour: state)")
+        row[1].scatter(*noise[kind]["_z_gth"].T, s=5, c="k", label="codebook entries searched from")
         row[1].set(title="expected latents", xlim=row[0].get_xlim(), ylim=row[0].get_ylim())
-        row[2].scatter(*noise[kind]["_inferred"][level].T, s=5, c="tab:red")
-        row[2].set(title=f"inferred, noise {noise['levels'][level]}", xlim=row[0].get_xlim(), ylim=row[0].get_ylim())
+        row[2].scatter(*noise[kind]["_inferred"][level].T, s=5, c="tab:red", label="where the search ended")
+        row[2].set(title=f"inferred from noise {noise['levels'][level]}", xlim=row[0].get_xlim(), ylim=row[0].get_ylim())
+        for ax in row[1:]:
+            ax.legend(fontsize=7, loc="best")
     fig.tight_layout()
     path = out / "latent_inference.png"
     fig.savefig(path, dpi=80)

@@ -15,21 +15,61 @@ def error_table(results: dict) -> str:
     return "\n".join([head, rule, *rows])
 
 
+# The paper's Table 1 (moving block): pose errors in cells, errors per-pixel MSE.
+PAPER_TABLE1 = {
+    "ae": {"lqr_mean": 2.13, "lqr_std": 4.36, "reconstruction": 2.21e-3, "pred_1": 21.19e-3, "pred_5": 318.4e-3,
+           "pred_10": 1045.3e-3},
+    "e2c": {"lqr_mean": 4.01, "lqr_std": 3.02, "reconstruction": 7.07e-2, "pred_1": 102.4e-3, "pred_5": 110.6e-3,
+            "pred_10": 107.7e-3},
+    "ad": {"lqr_mean": 2.90, "lqr_std": 3.22, "reconstruction": 2.41e-7, "pred_1": 2.231e-3, "pred_5": 40.57e-3,
+           "pred_10": 78.77e-3},
+    "vad": {"lqr_mean": 0.53, "lqr_std": 2.37, "reconstruction": 1.14e-5, "pred_1": 0.726e-3, "pred_5": 30.74e-3,
+            "pred_10": 62.96e-3},
+}
+
+
+def milli(x: float) -> str:
+    """An error in the paper's 1e-3 units: 0.03074 -> "30.74e-3"."""
+    return f"{1e3 * x:.2f}e-3"
+
+
+def beside(ours: str, paper: str | None) -> str:
+    return ours if paper is None else f"{ours} ({paper})"
+
+
 def table1(results: dict) -> str:
-    """Table 1 in the paper's layout, then the MPC rows."""
-    head = ("| Method | LQR Pose Error Mean | LQR Std | Reconstruction Error | Prediction Error 1 step "
-            "| 5 step | 10 step |\n|---|---|---|---|---|---|---|")
-    lines = [head]
-    for kind, r in results["rows"].items():
-        lines.append(f"| {NAMES[kind]} | {r['lqr_mean']:.2f} | {r['lqr_std']:.2f} | {r['reconstruction']:.2e} | "
-                     f"{1e3 * r['pred_1']:.2f}e-3 | {1e3 * r['pred_5']:.2f}e-3 | {1e3 * r['pred_10']:.2f}e-3 |")
-    lines += ["", "| Method | MPC Pose Error Mean | MPC Std | exactly on goal (LQR) | exactly on goal (MPC) |",
-              "|---|---|---|---|---|"]
-    for kind, r in results["rows"].items():
-        lines.append(f"| {NAMES[kind]} | {r['mpc_mean']:.2f} | {r['mpc_std']:.2f} | {r['lqr_success']:.0%} | "
-                     f"{r['mpc_success']:.0%} |")
+    """Table 1 in the paper's layout with the paper's numbers in brackets, then the columns the
+    paper does not have: errors from the tracker's latent (history), one-step exactness where
+    nothing is aliased, MPC, and the ablation with a sensor that sees the whole grid."""
+    rows = results["rows"]
+    paper = {kind: PAPER_TABLE1.get(kind, {}) for kind in rows}
+
+    def cell(kind, key, fmt):
+        value = paper[kind].get(key)
+        return beside(fmt(rows[kind][key]), None if value is None else fmt(value))
+
+    lines = ["Ours (paper):", "",
+             "| Method | LQR Pose Error Mean | LQR Std | Reconstruction Error | Prediction Error 1 step "
+             "| 5 step | 10 step |", "|---|---|---|---|---|---|---|"]
+    for kind in rows:
+        lines.append(f"| {NAMES[kind]} | {cell(kind, 'lqr_mean', '{:.2f}'.format)} | {cell(kind, 'lqr_std', '{:.2f}'.format)} "
+                     f"| {cell(kind, 'reconstruction', '{:.2e}'.format)} | {cell(kind, 'pred_1', milli)} "
+                     f"| {cell(kind, 'pred_5', milli)} | {cell(kind, 'pred_10', milli)} |")
+    lines += ["", "| Method | Prediction with history 1 step | 5 step | 10 step | one step exact, unaliased x_t "
+              "| LQR on goal | MPC Pose Error Mean | MPC Std | MPC on goal |", "|---|---|---|---|---|---|---|---|---|"]
+    for kind, r in rows.items():
+        lines.append(f"| {NAMES[kind]} | {milli(r['history_1'])} | {milli(r['history_5'])} | {milli(r['history_10'])} "
+                     f"| {r['unaliased_exact']:.1%} | {r['lqr_success']:.0%} | {r['mpc_mean']:.2f} | {r['mpc_std']:.2f} "
+                     f"| {r['mpc_success']:.0%} |")
+    lines += ["", "Ablation, the same models with a sensor that sees the whole 20 x 20 grid (no two states alike):", "",
+              "| Method | LQR Pose Error Mean, 12 x 8 window | on goal | full window | on goal | Prediction Error 1 step, "
+              "full window |", "|---|---|---|---|---|---|"]
+    for kind, r in rows.items():
+        lines.append(f"| {NAMES[kind]} | {r['lqr_mean']:.2f} | {r['lqr_success']:.0%} | {r['full_lqr_mean']:.2f} "
+                     f"| {r['full_lqr_success']:.0%} | {milli(r['full_pred_1'])} |")
     lines.append(f"\nPose errors in cells (Manhattan) after {results['control']['steps']} steps over "
-                 f"{results['n_trials']} trials; errors are per-pixel MSE; encoder floor {results['encoder_floor']:.2e}.")
+                 f"{results['n_trials']} trials; errors are per-pixel MSE on the test trajectories; the encoder floor "
+                 f"(the smallest 1-step error from x_t alone) is {milli(results['encoder_floor'])}.")
     return "\n".join(lines)
 
 

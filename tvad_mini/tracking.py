@@ -9,11 +9,14 @@ from __future__ import annotations
 import torch
 
 from .models.latent_models import LatentModel
-from .models.search import SearchConfig, candidate_losses, pick, refine
+from .models.loss import bce
+from .models.search import SearchConfig, pick, refine
 from .settings import check_count, check_real
 
-# The search that starts the candidates: the full search, 64 candidates and 40 Adam steps.
-TRACKER_SEARCH = SearchConfig()
+# The search that starts the candidates, stopping once the best has converged. With 10 Adam steps
+# per update (stopping likewise) it is as accurate as 64 candidates and 40 steps at a quarter of
+# the time (benchmarks/bench_tracking.py measures both).
+TRACKER_SEARCH = SearchConfig(n_candidates=48, tol=0.01)
 
 
 class LatentTracker:
@@ -22,21 +25,24 @@ class LatentTracker:
     reset(obs) starts the candidates by inference search (`search`, with n_candidates and
     seed replaced by the arguments). update(action, obs) propagates them with (A, B) plus
     Gaussian noise (process_noise x the codebook's std), refines them against the new
-    observation (update_steps Adam steps at update_lr) and returns, per trajectory, the
+    observation (up to update_steps Adam steps at update_lr, stopping once converged by
+    update_tol, see models.search.refine) and returns, per trajectory, the
     candidate whose rolled-back trajectory has the lowest summed BCE against every
     observation seen. For AE/E2C the latent is simply the encoder's (K = 1).
     `candidates` (B, K, n_z) is the current set, `losses` (B, K) their scores.
     """
 
     def __init__(self, model: LatentModel, n_candidates: int = TRACKER_SEARCH.n_candidates, seed: int = 0,
-                 search: SearchConfig = TRACKER_SEARCH, process_noise: float = 0.05, update_steps: int = 40,
-                 update_lr: float = 0.1):
+                 search: SearchConfig = TRACKER_SEARCH, process_noise: float = 0.05, update_steps: int = 10,
+                 update_lr: float = 0.1, update_tol: float = 0.01):
         self.model = model
         self.search = search.replace(n_candidates=n_candidates, seed=seed)
         check_real("process_noise", process_noise, minimum=0.0)
         check_count("update_steps", update_steps, minimum=0)
         check_real("update_lr", update_lr, minimum=0.0, strict=True)
-        self.process_noise, self.update_steps, self.update_lr = float(process_noise), int(update_steps), float(update_lr)
+        check_real("update_tol", update_tol, minimum=0.0)
+        self.process_noise, self.update_steps = float(process_noise), int(update_steps)
+        self.update_lr, self.update_tol = float(update_lr), float(update_tol)
         self.gen = torch.Generator().manual_seed(self.search.seed + 1)
         self.candidates: torch.Tensor | None = None
         self.losses: torch.Tensor | None = None
@@ -69,20 +75,20 @@ class LatentTracker:
             _, _, std = self.model.codebook.stats()
             z = self.model.dynamics(self.candidates, action[:, None])
             z = z + self.process_noise * std * torch.randn(z.shape, generator=self.gen)
-        self.candidates = refine(decoder, z, obs, self.update_steps, self.update_lr)
+        self.candidates = refine(decoder, z, obs, self.update_steps, self.update_lr, self.update_tol)
         with torch.no_grad():
             self.losses = self.window_losses(self.candidates)
             return pick(self.candidates, self.losses)
 
     def window_losses(self, z: torch.Tensor) -> torch.Tensor:
         """Summed BCE of each candidate's rolled-back trajectory against every observation
-        seen: z (B, K, n_z) at the latest time -> (B, K)."""
-        decoder = self.model.decoder
-        total = candidate_losses(decoder, z, self.observations[-1])
-        for obs, action in zip(reversed(self.observations[:-1]), reversed(self.actions)):
-            z = self.model.dynamics.rollback(z, action[:, None])
-            total = total + candidate_losses(decoder, z, obs)
-        return total
+        seen: z (B, K, n_z) at the latest time -> (B, K). One decoder call for the window."""
+        latents = [z]
+        for action in reversed(self.actions):
+            latents.append(self.model.dynamics.rollback(latents[-1], action[:, None]))
+        latents = torch.stack(latents[::-1])                                   # (t+1, B, K, n_z)
+        seen = torch.stack(self.observations)[:, :, None]                       # (t+1, B, 1, *obs_shape)
+        return bce(self.model.decoder(latents), seen, len(self.model.obs_shape)).sum(0)
 
     def encode(self, obs: torch.Tensor) -> torch.Tensor:
         z = self.model.embed(obs)

@@ -73,11 +73,22 @@ def state_colours(states, env: MovingBlock) -> np.ndarray:
 
 
 def plot_latent_space(latents, states, env: MovingBlock, ax=None, title: str = "latent space", **scatter):
-    """Latents (n, 2) coloured by their true states (n, 2): red = x, blue = y."""
+    """Latents (n, 2) coloured by their true states (n, 2): red = x, blue = y (draw_colour_key)."""
     ax = _axes(ax)
     latents = np.asarray(latents)
     ax.scatter(latents[:, 0], latents[:, 1], c=state_colours(states, env), s=scatter.pop("s", 6), **scatter)
     ax.set(title=title, xlabel="$z_1$", ylabel="$z_2$")
+    return ax
+
+
+def draw_colour_key(env: MovingBlock, ax=None):
+    """The colour of every state (x, y) as plot_latent_space uses it: the key of those plots."""
+    ax = _axes(ax)
+    states = env.all_states()
+    key = np.zeros((int(env.state_high[1]) + 1, int(env.state_high[0]) + 1, 3))
+    key[states[:, 1], states[:, 0]] = state_colours(states, env)
+    ax.imshow(key, origin="upper")
+    ax.set(title="colour key: the true state", xlabel="x (column)", ylabel="y (row)")
     return ax
 
 
@@ -89,6 +100,7 @@ def plot_controlled_trajectory(env: MovingBlock, trajectory: dict, trial: int = 
     ax.plot(*path[0], "s", color="0.3", label="start")
     if goal is not None:
         ax.plot(*np.asarray(goal), "*", color="tab:green", ms=14, label="goal")
+    ax.plot(*path[-1], "o", color="tab:red", ms=7, mfc="none", label="end")
     ax.set(xlim=(-0.5, env.state_high[0] + 0.5), ylim=(env.state_high[1] + 0.5, -0.5), xlabel="x", ylabel="y",
            title=title, aspect="equal")
     return ax

@@ -9,8 +9,8 @@ import torch
 from IPython.display import display
 
 from . import aliasing, viz
-from .analysis import noise_sensitivity
-from .closed_loop import closed_loop
+from .analysis import NOISE_LEVELS, noise_sensitivity
+from .trials import closed_loop
 from .control import LQR, MPC
 from .envs.moving_block import MovingBlock
 from .tracking import TRACKER_SEARCH, LatentTracker
@@ -81,6 +81,9 @@ def control_explorer(env: MovingBlock, model, start=(15, 5), goal=(5, 0)) -> W.W
         return fig
 
     def rerun(_=None):
+        with out:
+            out.clear_output(wait=True)
+            print(f"running {which.value.upper()} for 10 steps ...")   # shown while the loop runs (about 1 s)
         trial.update(controlled_trial(env, model, (sx.value, sy.value), (gx.value, gy.value), q1.value, q2.value,
                                       r.value, which.value))
         redraw_into(out, draw)
@@ -120,19 +123,13 @@ def tracking_explorer(env: MovingBlock, model, data, index: int = 0) -> W.Widget
     return W.VBox([t, out])
 
 
-def show_noise_inference(models: dict, level: float, n_entries: int = 300, seed: int = 0):
-    """For each decoder-only model: codebook latents z_gth (black) and the latents the search
-    infers from z_gth + level * dispersion noise (red). Returns (figure, noise_sensitivity result)."""
-    result = noise_sensitivity(models, levels=[level], n_entries=n_entries, seed=seed)
-    return viz.plot_noise_inference(result), result
-
-
-def noise_explorer(models: dict) -> W.Widget:
-    """A noise-level slider showing inferred against true latents of AD and VAD."""
-    level = W.SelectionSlider(options=[0.001, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5], value=0.1, description="noise",
-                              continuous_update=False)
+def noise_explorer(models: dict, n_entries: int = 300, seed: int = 0) -> W.Widget:
+    """A noise-level slider showing inferred against true latents of AD and VAD. Every level's
+    search runs once, when the explorer is made; the slider only redraws."""
+    result = noise_sensitivity(models, levels=NOISE_LEVELS, n_entries=n_entries, seed=seed)
+    level = W.SelectionSlider(options=list(NOISE_LEVELS), value=0.1, description="noise", continuous_update=False)
     out = W.Output()
-    draw = lambda: show_noise_inference(models, level.value)[0]  # noqa: E731
+    draw = lambda: viz.plot_noise_inference(result, NOISE_LEVELS.index(level.value))  # noqa: E731
     level.observe(lambda _: redraw_into(out, draw), "value")
     redraw_into(out, draw)
     return W.VBox([level, out])

@@ -13,9 +13,11 @@ from pathlib import Path
 
 import nbformat
 
+from ..files import REPOSITORY
+
 BEGIN, END = "### BEGIN SOLUTION", "### END SOLUTION"
 RAISES = "raises-exception"
-ROOT = Path(__file__).resolve().parents[2]   # the repository: solutions/ and exercises/ live here
+ROOT = REPOSITORY
 
 
 def _stub_source(source: str, label: str) -> str:

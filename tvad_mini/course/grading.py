@@ -8,6 +8,11 @@ import numpy as np
 class CheckFailed(AssertionError):
     """A student's answer differs from the reference; the message says how."""
 
+    def _render_traceback_(self) -> list[str]:
+        """What IPython and Jupyter show instead of a traceback: the message alone, not twenty
+        lines of grading code."""
+        return [f"\x1b[31mCheckFailed\x1b[0m: {self}"]
+
 
 def describe_difference(got, want, atol: float = 1e-6, rtol: float = 1e-5) -> str | None:
     """None when `got` matches `want` (numbers or arrays), else a sentence saying how it differs."""
@@ -27,8 +32,11 @@ def describe_difference(got, want, atol: float = 1e-6, rtol: float = 1e-5) -> st
     if got_array.ndim == 0:
         return f"you gave {got_array.item():.6g}, expected {want_array.item():.6g}"
     first = tuple(int(i) for i in np.argwhere(wrong)[0])
-    return (f"{wrong.sum()} of {wrong.size} entries differ; the first at index {first}: "
-            f"you gave {got_array[first]:.6g}, expected {want_array[first]:.6g}")
+    message = (f"{wrong.sum()} of {wrong.size} entries differ; the first at index {first}: "
+               f"you gave {got_array[first]:.6g}, expected {want_array[first]:.6g}")
+    if want_array.size <= SMALL:
+        message += f" (all of yours: {_values(got_array)}, expected {_values(want_array)})"
+    return message
 
 
 def check_against_reference(student, reference, cases, name: str, hint: str = "",
@@ -48,10 +56,19 @@ def check_against_reference(student, reference, cases, name: str, hint: str = ""
     return n
 
 
+SMALL = 6   # arrays up to this many entries are shown with their values
+
+
+def _values(array: np.ndarray) -> str:
+    return str(np.round(np.asarray(array, dtype=np.float64), 4).tolist())
+
+
 def _short(value) -> str:
-    """A short description of an argument for messages."""
-    if hasattr(value, "shape") and int(np.prod(value.shape)) > 6:
-        return f"<{type(value).__name__} of shape {tuple(value.shape)}>"
+    """A short description of an argument for messages: the shape, and the values if few."""
+    if hasattr(value, "shape") and hasattr(value, "dtype"):
+        array = value.detach().cpu().numpy() if hasattr(value, "detach") else np.asarray(value)
+        kind = f"{type(value).__name__} of shape {tuple(array.shape)}"
+        return f"<{kind}: {_values(array)}>" if array.size <= SMALL else f"<{kind}>"
     if hasattr(value, "n_traj"):
         return f"<{value.n_traj} trajectories of {value.horizon} steps>"
     text = repr(value.tolist() if hasattr(value, "tolist") else value)

@@ -49,6 +49,11 @@ class Env:
         rng = as_rng(rng)
         return rng.uniform(self.action_low, self.action_high, size=(n, self.action_dim))
 
+    def sample_actions_in_bounds(self, states, rng) -> np.ndarray:
+        """One action per state (n, state_dim) drawn uniformly among those of the box that keep
+        the state inside its bounds, so that no step is clipped, (n, action_dim)."""
+        raise NotImplementedError
+
     def observe(self, states) -> np.ndarray:
         """(n, state_dim) -> (n, *obs_shape) float32."""
         raise NotImplementedError

@@ -2,7 +2,9 @@
 
 State (x, y) is the column and row of the block's top-left cell. The window covers columns
 4-15 and rows 6-13, so the observation is an (8, 12) binary mask. Many states share an
-observation: this is the geometric aliasing the course is about.
+observation: this is the geometric aliasing the course is about. With window="full" the
+sensor sees the whole (20, 20) grid and no two states look alike: the ablation that shows
+what aliasing alone costs.
 """
 from __future__ import annotations
 
@@ -17,16 +19,23 @@ class MovingBlock(Env):
     discrete = True
     grid = 20                      # cells per side
     block_width, block_height = 3, 12
-    window_cols = (4, 16)          # [start, stop) columns of the sensed window
-    window_rows = (6, 14)          # [start, stop) rows of the sensed window
+    WINDOWS = {"centre": ((6, 14), (4, 16)), "full": ((0, 20), (0, 20))}   # [start, stop) rows, columns
     state_dim = 2
     action_dim = 2
-    obs_shape = (8, 12)
     action_low = np.array([-3.0, -3.0])
     action_high = np.array([3.0, 3.0])
 
-    def __init__(self):
+    def __init__(self, window: str = "centre"):
+        if window not in self.WINDOWS:
+            raise ValueError(f"window must be one of {list(self.WINDOWS)}, got {window!r}")
+        self.window = window
+        self.window_rows, self.window_cols = self.WINDOWS[window]
+        self.obs_shape = (self.window_rows[1] - self.window_rows[0], self.window_cols[1] - self.window_cols[0])
         self.state_high = np.array([self.grid - self.block_width, self.grid - self.block_height])
+
+    @property
+    def settings(self) -> dict:
+        return {"window": self.window}
 
     def all_states(self) -> np.ndarray:
         """The 18 x 9 = 162 states, (162, 2) int64, ordered by x then y."""
@@ -43,6 +52,14 @@ class MovingBlock(Env):
         """n integer actions uniform in [-3, 3]^2, (n, 2) float64."""
         rng = as_rng(rng)
         return rng.integers(-3, 4, size=(n, 2)).astype(np.float64)
+
+    def sample_actions_in_bounds(self, states, rng) -> np.ndarray:
+        """Per state, an integer action uniform among those of [-3, 3]^2 that keep the block
+        on the grid (each axis independently), (n, 2) float64."""
+        states, rng = self.check_states(states), as_rng(rng)
+        low = np.maximum(self.action_low, -states)
+        high = np.minimum(self.action_high, self.state_high - states)
+        return rng.integers(low, high + 1).astype(np.float64)
 
     def check_states(self, states, name: str = "states") -> np.ndarray:
         """Validate grid states: integer (n, 2) with 0 <= x <= 17 and 0 <= y <= 8."""
@@ -65,7 +82,8 @@ class MovingBlock(Env):
         return in_rows[:, :, None] & in_cols[:, None, :]
 
     def observe(self, states) -> np.ndarray:
-        """The sensed window of each state, (n, 8, 12) float32 binary mask."""
+        """The sensed window of each state, (n, *obs_shape) float32 binary mask: (n, 8, 12), or
+        (n, 20, 20) with window="full"."""
         (r0, r1), (c0, c1) = self.window_rows, self.window_cols
         return self.render(states)[:, r0:r1, c0:c1].astype(np.float32)
 

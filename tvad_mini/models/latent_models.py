@@ -37,7 +37,7 @@ class LatentModel(nn.Module):
         self.obs_shape, self.action_dim, self.latent_dim = world.obs_shape, world.action_dim, config.latent_dim
         self.decoder = Decoder(self.latent_dim, self.obs_shape, config.hidden, config.layers)
         self.dynamics = LinearDynamics(self.latent_dim, self.action_dim)
-        self.history: dict[str, list[float]] = {}   # training curves, set by tvad_mini.train.train
+        self.history: dict[str, list[float]] = {}   # training curves, set by tvad_mini.training.train
 
     @property
     def env_name(self) -> str:

@@ -4,7 +4,7 @@ import pytest
 
 import tvad_mini as tv
 from tvad_mini import aliasing
-from tvad_mini.closed_loop import control_trials
+from tvad_mini.trials import control_trials
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,5 @@
-"""Closing the loop: a latent controller acting on a world through a model (paper Algorithm 2)."""
+"""Closed-loop trials: a latent controller acting on a world through a model (paper Algorithm 2),
+and the Table 1 trial protocol."""
 from __future__ import annotations
 
 from dataclasses import dataclass

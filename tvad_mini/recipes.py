@@ -1,0 +1,120 @@
+"""Reference recipes and cached pretrained models: `pretrained(task, kind)`.
+
+A recipe fixes the world, the data (paper appendix B.2 and Table 1: models train on 500
+random trajectories of 20 steps and are evaluated on 500 other test trajectories, collected
+with a policy), each model's config and its training options. A trained model is cached
+under $TVAD_CACHE (else ~/.cache/tvad_mini), in a file named by a hash of the recipe and the
+library version, so a changed recipe never reuses a stale model.
+
+Tasks: "moving_block" (moves inside the grid, the reference), "moving_block_walls" (actions
+uniform in the box, so 31% of the moves hit a wall: the lesson on what walls do to linear
+latent dynamics) and "moving_block_full" (the sensor sees the whole grid: no aliasing).
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+
+from .data import Trajectories, collect
+from .envs import make_env
+from .files import cache_dir
+from .models.latent_models import LatentModel, load_model, make_model
+from .training import TrainConfig, train
+from .version import __version__
+
+DATA = {"train": {"n_traj": 500, "horizon": 20, "seed": 0}, "test": {"n_traj": 500, "horizon": 20, "seed": 1}}
+MOVING_BLOCK = {"name": "moving_block", "settings": {}}
+# Recipes searched on in-bounds data, each model within 30 s of training on one core, and
+# checked on several data seeds: the decoder-only models' fit varies with the dataset. Measured
+# (reconstruction MSE; 1/5/10-step MSE; one-step exactness from unaliased x_t, the issue's >= 95%):
+# AE: 1000 steps at batch 1024: rec 8.4e-3; 4000 steps at batch 256: 1.7e-3 (the paper's 2.2e-3).
+# E2C: w_cons 1 keeps rec near 1e-2 whatever the steps; w_cons 0.1: rec 5.5e-3, 1-step 12e-3;
+#   w_cons 0.01 lets A contract (eigenvalue 0.53) and the 5/10-step errors triple.
+# AD: rollouts of 4 steps, lr 3e-3 (the earlier recipe): exact 0.79; rollouts of 8-16 worse
+#   (0.52-0.68); 1-step rollouts, lr 1e-2, codebook_lr 0.1, 5500 steps: exact 0.978 on one
+#   dataset, 0.78-0.79 on two others (the codebook's chart folds; more steps or batch 128 do
+#   not unfold it).
+# VAD: with init_log_var -1 the outcome depends on the dataset: exact 0.967 on one, 0.75 and
+#   0.52-0.57 (five training seeds) on others, whose charts fold. A wide start, init_log_var 1
+#   (the search sees blurred latents first and settles the chart before the variance shrinks),
+#   gives 0.86-0.89 at 4500 steps and 0.92-0.95 at 6000 on three datasets; init_log_var 2:
+#   0.87-0.88; w_cons 10: 0.84-0.87; 2-step rollouts: 0.88-1.00 but 40 s; batch 128 x 9000
+#   steps: 0.91-0.95 in 37 s.
+MODELS = {
+    "ae": {"config": {}, "train": {"steps": 4000, "lr": 3e-3, "batch_size": 256}},
+    "e2c": {"config": {}, "train": {"steps": 4000, "lr": 3e-3, "batch_size": 256, "w_cons": 0.1}},
+    "ad": {"config": {}, "train": {"steps": 5500, "lr": 1e-2, "codebook_lr": 0.1, "w_cons": 10.0,
+                                   "batch_size": 256}},
+    "vad": {"config": {"init_log_var": 1.0},
+            "train": {"steps": 5500, "lr": 1e-2, "codebook_lr": 0.1, "w_rec": 3.0, "w_cons": 3.0,
+                      "batch_size": 256}},
+}
+# The full window's 20 x 20 images cost more per step: fewer steps keep each model within 30 s
+# (all four still reach the goal in every trial; 4000-5500 steps fit better but take 38-48 s).
+FULL_WINDOW_MODELS = {
+    "ae": {"config": {}, "train": {**MODELS["ae"]["train"], "steps": 2000}},
+    "e2c": {"config": {}, "train": {**MODELS["e2c"]["train"], "steps": 2000}},
+    "ad": {"config": {}, "train": {**MODELS["ad"]["train"], "steps": 3500}},
+    "vad": {"config": MODELS["vad"]["config"], "train": {**MODELS["vad"]["train"], "steps": 3000}},
+}
+RECIPES = {
+    "moving_block": {"world": MOVING_BLOCK, "data": {**DATA, "policy": "in_bounds"}, "models": MODELS, "seed": 0},
+    "moving_block_walls": {"world": MOVING_BLOCK, "data": {**DATA, "policy": "uniform"}, "models": MODELS, "seed": 0},
+    "moving_block_full": {"world": {"name": "moving_block", "settings": {"window": "full"}},
+                          "data": {**DATA, "policy": "in_bounds"}, "models": FULL_WINDOW_MODELS, "seed": 0},
+}
+
+
+def recipe(task: str, kind: str) -> dict:
+    """The world, data, model config, training options and seed of `task` for model `kind`."""
+    if task not in RECIPES:
+        raise ValueError(f"unknown task {task!r}; expected one of {sorted(RECIPES)}")
+    models = RECIPES[task]["models"]
+    if kind not in models:
+        raise ValueError(f"unknown model kind {kind!r} for task {task!r}; expected one of {list(models)}")
+    task_recipe = RECIPES[task]
+    return {"task": task, "kind": kind, "world": task_recipe["world"], "data": task_recipe["data"],
+            "seed": task_recipe["seed"], **models[kind]}
+
+
+def recipe_env(task: str):
+    """The world every model of `task` is made for."""
+    if task not in RECIPES:
+        raise ValueError(f"unknown task {task!r}; expected one of {sorted(RECIPES)}")
+    world = RECIPES[task]["world"]
+    return make_env(world["name"], **world["settings"])
+
+
+def recipe_data(task: str) -> tuple[Trajectories, Trajectories]:
+    """The (train, test) trajectories every model of `task` is trained and evaluated on."""
+    if task not in RECIPES:
+        raise ValueError(f"unknown task {task!r}; expected one of {sorted(RECIPES)}")
+    env, d = recipe_env(task), RECIPES[task]["data"]
+    return tuple(collect(env, d[part]["n_traj"], d[part]["horizon"], d[part]["seed"], policy=d["policy"])
+                 for part in ("train", "test"))
+
+
+def cache_path(task: str, kind: str) -> Path:
+    """The model file for this recipe and library version."""
+    key = json.dumps({"recipe": recipe(task, kind), "version": __version__}, sort_keys=True)
+    digest = hashlib.sha256(key.encode()).hexdigest()[:16]
+    return cache_dir() / f"{task}-{kind}-{digest}.pt"
+
+
+def pretrained(task: str, kind: str, progress: bool = False) -> LatentModel:
+    """The model of `kind` trained with `task`'s reference recipe, from the cache when it
+    is there (trained and cached otherwise, also when the cached file is unreadable)."""
+    spec, path = recipe(task, kind), cache_path(task, kind)
+    if path.exists():
+        try:
+            return load_model(path)
+        except ValueError:
+            pass  # a damaged cache file: retrain and overwrite it
+    train_data, _ = recipe_data(task)
+    model = make_model(kind, recipe_env(task), **spec["config"])
+    train(model, train_data, seed=spec["seed"], progress=progress, config=TrainConfig.make(**spec["train"]))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    model.save(path)
+    return model
