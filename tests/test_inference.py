@@ -189,13 +189,16 @@ def test_unaliased_exactness_counts_one_step_predictions(ad, env, data):
     from tvad_mini.evaluate import unaliased_exactness
     subset = data[:5]
     got = unaliased_exactness(env, ad, subset)
+    starts = subset.obs[:, :-1].reshape(-1, 8, 12)
+    unaliased = ~aliased_in_world(env, starts)
+    latents = dict(zip(np.flatnonzero(unaliased), ad.embed(starts[unaliased])))   # embedded in one batch, as there
     hits = []
     for n in range(subset.n_traj):                    # the same count, one transition at a time
         for t in range(subset.horizon):
-            x = subset.obs[n, t][None]
-            if aliased_in_world(env, x)[0]:
+            if not unaliased[n * subset.horizon + t]:
                 continue
-            z = ad.dynamics(ad.embed(x), torch.as_tensor(subset.actions[n, t][None], dtype=torch.float32))
+            z = ad.dynamics(latents[n * subset.horizon + t][None],
+                            torch.as_tensor(subset.actions[n, t][None], dtype=torch.float32))
             with torch.no_grad():
                 hits.append(bool(((ad.decode(z)[0] > 0.5) == (torch.as_tensor(subset.obs[n, t + 1]) > 0.5)).all()))
     assert got == pytest.approx(np.mean(hits))

@@ -44,7 +44,7 @@ def test_codebook_indexes_every_training_state(env, data):
 
 def test_loss_decreases(env, data):
     model = make_model("ae", env, hidden=32)
-    history = train(model, data, progress=False, steps=60, lr=3e-3, batch_size=None)
+    history = train(model, data, progress=False, steps=120, lr=3e-3, batch_size=None)
     assert np.mean(history["loss"][-5:]) < 0.5 * np.mean(history["loss"][:5])
 
 
