@@ -61,7 +61,7 @@ def table1(results: dict) -> str:
         lines.append(f"| {NAMES[kind]} | {milli(r['history_1'])} | {milli(r['history_5'])} | {milli(r['history_10'])} "
                      f"| {r['unaliased_exact']:.1%} | {r['lqr_success']:.0%} | {r['mpc_mean']:.2f} | {r['mpc_std']:.2f} "
                      f"| {r['mpc_success']:.0%} |")
-    lines += ["", "Ablation, the same models with a sensor that sees the whole 20 x 20 grid (no two states alike):", "",
+    lines += ["", "Ablation: the same recipes trained for a sensor that sees the whole 20 x 20 grid (no two states alike):", "",
               "| Method | LQR Pose Error Mean, 12 x 8 window | on goal | full window | on goal | Prediction Error 1 step, "
               "full window |", "|---|---|---|---|---|---|"]
     for kind, r in rows.items():

@@ -14,9 +14,9 @@ from .models.search import SearchConfig, pick, refine
 from .settings import check_count, check_real
 
 # The search that starts the candidates, stopping once the best has converged. With 10 Adam steps
-# per update (stopping likewise) it is as accurate as 64 candidates and 40 steps at a quarter of
+# per update (stopping likewise) it is as accurate as 64 candidates and 40 steps in a fifth of
 # the time (benchmarks/bench_tracking.py measures both).
-TRACKER_SEARCH = SearchConfig(n_candidates=48, tol=0.01)
+TRACKER_SEARCH = SearchConfig(n_candidates=32, tol=0.01)
 
 
 class LatentTracker:

@@ -9,7 +9,7 @@ import numpy as np
 from .. import aliasing
 from ..data import collect
 from ..envs import make_env
-from .grading import CheckFailed, check_against_reference
+from .grading import check_against_reference
 
 
 def check_observe_state(observe_state, n: int = 40, seed: int = 0) -> int:

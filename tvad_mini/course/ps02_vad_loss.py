@@ -12,7 +12,7 @@ from ..envs import make_env
 from ..models import make_model
 from ..models.dynamics import LinearDynamics
 from ..models.loss import bce, standard_normal_kl
-from .grading import CheckFailed, check_against_reference, describe_difference
+from .grading import check_against_reference, describe_difference
 
 
 def _random_gaussians(rng: np.random.Generator, batch: int, n: int) -> tuple[torch.Tensor, torch.Tensor]:

@@ -8,7 +8,7 @@ import control
 import numpy as np
 
 from ..control import latent_lqr, mpc_actions, mpc_problem
-from .grading import CheckFailed, check_against_reference, describe_difference
+from .grading import check_against_reference, describe_difference
 
 
 def random_system(rng: np.random.Generator, n: int = 2, m: int = 2):

@@ -9,7 +9,7 @@ import torch
 
 from ..analysis import median_time as reference_median_time
 from ..analysis import neighbour_preservation as reference_neighbour_preservation
-from .grading import CheckFailed, check_against_reference
+from .grading import check_against_reference
 
 
 def check_noise_start(noise_start, seed: int = 0) -> int:
