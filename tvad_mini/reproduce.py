@@ -12,13 +12,13 @@ from tqdm.auto import tqdm
 
 from . import aliasing, tables, viz
 from .analysis import embedding_cost, latent_topology, noise_sensitivity, training_latents
-from .trials import closed_loop, control_trials
 from .control import LQR, MPC
 from .evaluate import history_errors, prediction_errors, unaliased_exactness
 from .models import make_model
 from .recipes import pretrained, recipe, recipe_data, recipe_env
 from .tables import NAMES
 from .training import TrainConfig, train
+from .trials import closed_loop, control_trials
 
 KINDS = ("ae", "e2c", "ad", "vad")
 CONTROL = {"steps": 10, "r": 0.1, "mpc_horizon": 10, "seed": 0}

@@ -10,10 +10,10 @@ from IPython.display import display
 
 from . import aliasing, viz
 from .analysis import NOISE_LEVELS, noise_sensitivity
-from .trials import closed_loop
 from .control import LQR, MPC
 from .envs.moving_block import MovingBlock
 from .tracking import TRACKER_SEARCH, LatentTracker
+from .trials import closed_loop
 
 
 def redraw_into(out: W.Output, draw) -> None:
