@@ -21,7 +21,7 @@ def prediction_errors(model: LatentModel, test_data: Trajectories, horizons=(1, 
     """{"reconstruction": MSE of decode(embed(x_t)) to x_t over all test observations,
     h: MSE of the h-step prediction decode(A^h z_t + ...) to x_{t+h} over every start t
     with t + h <= T}, z_t = model.embed(x_t): the latent from x_t alone."""
-    obs, actions = test_tensors(model, test_data, horizons)
+    obs, actions = trajectory_tensors(model, test_data, horizons)
     n, t1 = obs.shape[:2]
     z = model.embed(obs.reshape(n * t1, *model.obs_shape)).reshape(n, t1, -1)
     return {"reconstruction": mse(model, z, obs), **rollout_errors(model, z, obs, actions, horizons)}
@@ -34,7 +34,7 @@ def history_errors(model: LatentModel, test_data: Trajectories, horizons=(1, 5, 
     start t with t + h <= T: z_t is causal, from x_0..x_t and u_0..u_{t-1} (LatentTracker,
     all test trajectories at once; tracker_options are its other arguments). For AE/E2C the
     tracker's latent is the encoder's, so these equal prediction_errors."""
-    obs, actions = test_tensors(model, test_data, horizons)
+    obs, actions = trajectory_tensors(model, test_data, horizons)
     tracker = LatentTracker(model, n_candidates=n_candidates, seed=seed, **tracker_options)
     z = [tracker.reset(obs[:, 0])]
     for t in range(obs.shape[1] - 1 - min(horizons)):
@@ -42,7 +42,7 @@ def history_errors(model: LatentModel, test_data: Trajectories, horizons=(1, 5, 
     return rollout_errors(model, torch.stack(z, dim=1), obs, actions, horizons)
 
 
-def test_tensors(model: LatentModel, test_data: Trajectories, horizons) -> tuple[torch.Tensor, torch.Tensor]:
+def trajectory_tensors(model: LatentModel, test_data: Trajectories, horizons) -> tuple[torch.Tensor, torch.Tensor]:
     """obs (N, T+1, *obs_shape) and actions (N, T, n_u) as float32 tensors; ValueError for a
     horizon outside 1..T."""
     horizon = test_data.horizon
