@@ -100,7 +100,8 @@ def train(model: LatentModel, data: Trajectories, seed: int = 0, progress: bool 
         optimizer = optimizer_for(model, cfg)
         schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, cfg.steps) if cfg.cosine else None
         model.train()
-        for step in tqdm(range(cfg.steps), disable=not progress, desc=f"train {model.kind}"):
+        # one bar update a second: a faster bar floods a notebook kernel's output channel while it trains
+        for step in tqdm(range(cfg.steps), disable=not progress, desc=f"train {model.kind}", mininterval=1.0):
             if step % per_epoch == 0:
                 order = torch.randperm(len(n_all))
             pick = order[(step % per_epoch) * batch:(step % per_epoch + 1) * batch]
