@@ -168,3 +168,42 @@ def history_oracle_hits(env, data: Trajectories, index, n_actions: int = 3) -> n
     votes = np.zeros((m, ids.max() + 1))
     np.add.at(votes, (np.repeat(np.arange(m), s), ids.ravel()), consistent.ravel())
     return right[np.arange(m), np.argmax(np.where(consistent, votes[np.arange(m)[:, None], ids], -1), axis=1)]
+
+
+# Continuous worlds: two states alias when their observations differ by less than eps in
+# max-abs over all pixels while the states differ by at least the world's `distinct` step.
+
+ALIAS_EPS = 0.01
+
+
+def matching(env, state, candidates, eps: float = ALIAS_EPS) -> np.ndarray:
+    """(m,) bool: which candidate states (m, state_dim) look like `state` (state_dim,), their
+    observations within eps of its observation in max-abs over all pixels."""
+    seen = env.observe(np.atleast_2d(state)).reshape(1, -1)
+    return np.abs(env.observe(candidates).reshape(len(candidates), -1) - seen).max(axis=1) < eps
+
+
+def scan_line(env, axis: int) -> np.ndarray:
+    """The values of coordinate `axis` an aliasing scan visits: its whole range at the world's
+    scan_step, (G,)."""
+    low, high, step = env.state_low[axis], env.state_high[axis], env.scan_step[axis]
+    return np.linspace(low, high, int(round((high - low) / step)) + 1)
+
+
+def axis_aliasing(env, states, axis: int, eps: float = ALIAS_EPS, chunk: int = 50) -> np.ndarray:
+    """(n,) bool: which states (n, state_dim) of a continuous world share their observation
+    with another state on the line through them along coordinate `axis` (every value of
+    scan_line(env, axis) at least env.distinct[axis] away from their own)."""
+    states = np.asarray(states, dtype=np.float64)
+    line = scan_line(env, axis)
+    out = np.empty(len(states), dtype=bool)
+    for start in range(0, len(states), chunk):
+        batch = states[start:start + chunk]
+        own = env.observe(batch).reshape(len(batch), 1, -1)
+        moved = np.repeat(batch, len(line), axis=0)
+        moved[:, axis] = np.tile(line, len(batch))
+        seen = env.observe(moved).reshape(len(batch), len(line), -1)
+        alike = np.abs(seen - own).max(axis=2) < eps
+        distinct = np.abs(line - batch[:, axis, None]) >= env.distinct[axis]
+        out[start:start + chunk] = np.any(alike & distinct, axis=1)
+    return out

@@ -1,8 +1,9 @@
 """The worlds. `make_env(name)` builds one by name."""
 from .base import Env
 from .moving_block import MovingBlock
+from .rod import RodGrasp
 
-WORLDS = {"moving_block": MovingBlock}
+WORLDS = {"moving_block": MovingBlock, "rod": RodGrasp}
 
 
 def make_env(name: str, **options) -> Env:
@@ -12,4 +13,4 @@ def make_env(name: str, **options) -> Env:
     return WORLDS[name](**options)
 
 
-__all__ = ["Env", "MovingBlock", "WORLDS", "make_env"]
+__all__ = ["Env", "MovingBlock", "RodGrasp", "WORLDS", "make_env"]

@@ -1,0 +1,146 @@
+"""The rod-grasping world: its pymunk oracle, imprints, dynamics, pose error and aliasing."""
+import numpy as np
+import pymunk
+import pytest
+
+import tvad_mini as tv
+from tvad_mini.aliasing import axis_aliasing, matching, scan_line
+from tvad_mini.envs.rod import SENSORS
+
+SENSOR_NAMES = list(SENSORS)
+
+
+@pytest.fixture(scope="module", params=SENSOR_NAMES)
+def rod(request):
+    return tv.make_env("rod", sensor=request.param)
+
+
+def test_conventions(rod):
+    assert (rod.state_dim, rod.action_dim) == (3, 3)
+    assert rod.obs_shape == {"bubbles": (2, 25, 20), "gelslim": (2, 20, 20)}[rod.sensor.name]
+    np.testing.assert_allclose(rod.action_high, [6, 5, 0.09 * np.pi])
+    np.testing.assert_allclose(rod.action_low, -rod.action_high)
+    np.testing.assert_allclose(rod.goal_state, [0, 45, 0])
+    assert rod.settings == {"sensor": rod.sensor.name, "rod_diameter_mm": 20.0}
+    assert tv.make_env("rod", **rod.settings).settings == rod.settings
+
+
+@pytest.mark.parametrize("sensor", SENSOR_NAMES)
+@pytest.mark.parametrize("diameter", [20.0, 15.0, 30.0])
+def test_numpy_renderer_agrees_with_pymunk_point_queries(sensor, diameter):
+    env = tv.make_env("rod", sensor=sensor, rod_diameter_mm=diameter)
+    states = np.concatenate([env.sample_states(6, 3), [env.goal_state, [0, 50, 0], [-20, -20, -np.pi / 2]]])
+    reference = env.reference_penetration(states)
+    assert reference.max() > 0.5 * env.sensor.depth          # the rod is pressed in somewhere
+    np.testing.assert_allclose(env.penetration(states), reference, rtol=0, atol=1e-9)
+
+
+def test_penetration_of_the_capsule_by_hand():
+    env = tv.make_env("rod", sensor="bubbles")       # R = 10 mm, delta = 4 mm
+    # theta = 0, pad centre on the axis: a pixel at u across the axis is pressed in by
+    # sqrt(R^2 - u^2) - (R - delta) where that is positive
+    pen = env.penetration([[0.0, 0.0, 0.0]])[0]
+    u = env.sensor.pixel_coords()[0, :, 0]
+    expected = np.maximum(np.sqrt(np.maximum(100 - u ** 2, 0)) - 6, 0)
+    np.testing.assert_allclose(pen[12], expected, atol=1e-12)
+    assert pen.max() < 4.0 and np.allclose(pen[:, 0], 0)
+    # beyond the tip (y = 60) nothing is pressed: the pad centre 50 mm up sees the round cap end
+    tip = env.penetration([[0.0, 50.0, 0.0]])[0]
+    v = env.sensor.pixel_coords()[:, 0, 1]
+    assert tip[v > 10.5].sum() == 0 and tip[np.abs(v - 0) < 2].max() > 3.5
+
+
+def test_observation_channels_mirror_and_range(rod):
+    obs = rod.observe(rod.sample_states(50, 1))
+    assert obs.shape == (50, *rod.obs_shape) and obs.dtype == np.float32
+    assert obs.min() >= 0 and obs.max() <= 1 and obs.max() > 0.3
+    np.testing.assert_array_equal(obs[:, 0], obs[:, 1, :, ::-1])
+
+
+def test_observation_follows_the_sensor_model():
+    env = tv.make_env("rod", sensor="gelslim")
+    from scipy.ndimage import gaussian_filter
+    state = np.array([[3.0, 20.0, 0.3]])
+    h = gaussian_filter(env.penetration(state)[0], 0.5, mode="constant")
+    grad = np.hypot(*np.gradient(h, 2.0))
+    expected = np.clip(0.5 * h / 1.5 + 0.5 * grad / 0.6, 0, 1)
+    np.testing.assert_allclose(env.observe(state)[0, 1], expected, atol=1e-6)
+
+
+def test_regrasp_is_linear_inside_the_box_and_clipped_at_its_bounds(rod):
+    rng = np.random.default_rng(0)
+    states = rod.sample_states(200, rng)
+    actions = rod.sample_actions_in_bounds(states, rng)
+    np.testing.assert_allclose(rod.step(states, actions), states + actions, atol=1e-12)
+    assert np.all(np.abs(actions) <= rod.action_high)
+    big = np.array([[100.0, -100.0, 10.0]])
+    np.testing.assert_allclose(rod.applied_actions(big), [[6, -5, 0.09 * np.pi]])
+    np.testing.assert_allclose(rod.step([[18.0, -18.0, 1.5]], big), [[20, -20, np.pi / 2]])
+
+
+def test_pose_error_uses_the_radius_of_gyration():
+    env = tv.make_env("rod", sensor="bubbles")
+    assert env.radius_of_gyration == pytest.approx(35.0)
+    assert tv.make_env("rod", rod_diameter_mm=30.0).radius_of_gyration == pytest.approx(np.sqrt(1200 + 56.25))
+    states, goals = np.array([[3.0, 44.0, 0.1]]), np.array([[0.0, 40.0, 0.0]])
+    assert env.pose_error(states, goals)[0] == pytest.approx(np.sqrt(9 + 16 + 3.5 ** 2))
+    assert env.pose_score(states, goals)[0] == pytest.approx(9 + 16 + 35.0 * 0.01)
+    assert env.pose_error(goals, goals)[0] == 0
+
+
+def test_goal_is_unaliased_with_a_margin(rod):
+    own = rod.observe(rod.goal_state[None]).reshape(-1)
+    for axis in range(3):
+        line = scan_line(rod, axis)
+        moved = np.repeat(rod.goal_state[None], len(line), axis=0)
+        moved[:, axis] = line
+        far = np.abs(line - rod.goal_state[axis]) >= rod.distinct[axis]
+        gap = np.abs(rod.observe(moved[far]).reshape(far.sum(), -1) - own).max(axis=1).min()
+        assert gap > 5 * tv.aliasing.ALIAS_EPS, (axis, gap)
+
+
+def test_aliasing_lies_along_the_axis(rod):
+    states = rod.sample_states(120, 7)
+    along = [axis_aliasing(rod, states, axis).mean() for axis in range(3)]
+    assert along[0] == 0 and along[2] == 0
+    assert 0.4 < along[1] < 0.85
+    # mid-rod the imprint is the same 10 mm further along the axis; at the goal the tip shows
+    middle = np.array([[0.0, 0.0, 0.0]])
+    assert axis_aliasing(rod, middle, 1)[0] and not axis_aliasing(rod, rod.goal_state[None], 1)[0]
+    assert matching(rod, middle[0], [[0.0, 10.0, 0.0], [0.0, 45.0, 0.0]]).tolist() == [True, False]
+
+
+def test_pymunk_scene():
+    env = tv.make_env("rod", sensor="gelslim", rod_diameter_mm=15.0)
+    space, gripper, rod_shape = env.scene([1.0, 2.0, 0.5])
+    assert isinstance(rod_shape, pymunk.Segment) and rod_shape.body.body_type == pymunk.Body.STATIC
+    assert rod_shape.radius == 7.5 and tuple(rod_shape.a) == (0, -52.5) and tuple(rod_shape.b) == (0, 52.5)
+    assert gripper.body_type == pymunk.Body.KINEMATIC and len(gripper.shapes) == 2
+    assert tuple(gripper.position) == (1.0, 2.0) and gripper.angle == 0.5
+    # a point query at the pad centre agrees with the capsule's geometry: distance r - R
+    assert rod_shape.point_query(gripper.position).distance == pytest.approx(1.0 - 7.5)
+
+
+@pytest.mark.parametrize("options, word", [
+    ({"sensor": "digit"}, "sensor"), ({"rod_diameter_mm": 5.0}, "rod_diameter_mm"),
+    ({"rod_diameter_mm": float("nan")}, "rod_diameter_mm"), ({"rod_diameter_mm": "20"}, "rod_diameter_mm")])
+def test_bad_options_are_refused(options, word):
+    with pytest.raises(ValueError, match=word):
+        tv.make_env("rod", **options)
+
+
+@pytest.mark.parametrize("states, word", [
+    ([[0.0, 0.0]], "shape"), ([[0.0, np.nan, 0.0]], "finite"), ([[0.0, 60.0, 0.0]], "box"),
+    ([[0.0, 0.0, 2.0]], "box"), ("pose", "numeric")])
+def test_bad_states_are_refused(states, word):
+    env = tv.make_env("rod")
+    for method in (env.observe, env.penetration, lambda s: env.step(s, [[0, 0, 0]])):
+        with pytest.raises(ValueError, match=word):
+            method(states)
+
+
+def test_collect_is_deterministic_and_stays_in_bounds(rod):
+    a, b = tv.collect(rod, 20, 10, seed=3), tv.collect(rod, 20, 10, seed=3)
+    np.testing.assert_array_equal(a.obs, b.obs)
+    assert a.obs.shape == (20, 11, *rod.obs_shape)
+    np.testing.assert_allclose(a.states[:, 1:], a.states[:, :-1] + a.actions, atol=1e-12)

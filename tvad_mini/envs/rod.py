@@ -1,0 +1,220 @@
+"""Tactile rod grasping (paper section 5.3, appendix B.3): two fingers squeeze a capsule rod.
+
+The world is the pad plane. Rod frame: origin at the rod's centre, +y along its axis towards
+the free tip, +x across it. The state s = (x, y, theta) (mm, mm, rad) is the pose of the pad
+centre in the rod frame, in the box [-20, 20] x [-20, 50] x [-pi/2, pi/2]. An action is a
+regrasp s' = clip(s + clip(u, U), S), translation in the rod frame and rotation about the pad
+centre, with U = [-6, 6] x [-5, 5] x [-0.09 pi, 0.09 pi].
+
+The imprint: a pad pixel at pad coordinates (u, v) lies at q = (x, y) + Rot(theta) (u, v);
+with r its distance to the rod's axis segment and delta the squeeze depth, the pad is pressed
+in by max(0, sqrt(R^2 - r^2) - (R - delta)) mm. Each sensor smooths that penetration and maps
+it to [0, 1]; channel 0 is the left finger, channel 1 the right (channel 0 mirrored in u:
+the two cameras face each other). Along the axis, wherever neither end of the rod is in view,
+the imprint does not change: the geometric aliasing of this world.
+
+The scene is a pymunk Space (the rod a static capsule, the gripper a kinematic body carrying
+the pads); `reference_penetration` takes the penetration from pymunk's point queries and is
+the oracle for the batched numpy renderer `penetration`.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pymunk
+from scipy.ndimage import gaussian_filter
+
+from ..arrays import as_array
+from ..settings import check_real
+from .base import Env, as_rng
+
+ROD_LENGTH_MM = 120.0                          # tip to tip
+STATE_LOW = np.array([-20.0, -20.0, -np.pi / 2])
+STATE_HIGH = np.array([20.0, 50.0, np.pi / 2])
+ACTION_HIGH = np.array([6.0, 5.0, 0.09 * np.pi])
+GOAL_STATE = np.array([0.0, 45.0, 0.0])        # rod centred and aligned, tip 15 mm above the pad centre
+
+
+@dataclass(frozen=True)
+class Sensor:
+    """A pad of rows x cols pixels at `pitch` mm, squeezed `depth` mm into the rod, its
+    penetration smoothed by a Gaussian of `sigma` mm. `shading` adds the slope of the
+    smoothed surface to its height (GelSlim's contact brightness plus shading)."""
+
+    name: str
+    rows: int
+    cols: int
+    pitch: float
+    depth: float
+    sigma: float
+    shading: bool
+
+    @property
+    def size(self) -> tuple[float, float]:
+        """(width along u, height along v) of the pad in mm."""
+        return self.cols * self.pitch, self.rows * self.pitch
+
+    def pixel_coords(self) -> np.ndarray:
+        """Pad coordinates (u, v) of the pixel centres in mm, (rows, cols, 2); row 0 at the top
+        (+v, towards the rod's tip when theta = 0), column 0 at -u."""
+        u = (np.arange(self.cols) - (self.cols - 1) / 2) * self.pitch
+        v = ((self.rows - 1) / 2 - np.arange(self.rows)) * self.pitch
+        return np.stack(np.meshgrid(u, v, indexing="xy"), axis=-1)
+
+    def imprint(self, penetration: np.ndarray) -> np.ndarray:
+        """Penetration (n, rows, cols) mm -> one finger's image (n, rows, cols) in [0, 1]."""
+        sigma = (0.0, self.sigma / self.pitch, self.sigma / self.pitch)
+        height = gaussian_filter(penetration, sigma, mode="constant")
+        value = height / self.depth
+        if self.shading:
+            d_v, d_u = np.gradient(height, self.pitch, axis=(1, 2))
+            value = 0.5 * value + 0.5 * np.hypot(d_u, d_v) / 0.6
+        return np.clip(value, 0.0, 1.0)
+
+
+SENSORS = {
+    "bubbles": Sensor("bubbles", rows=25, cols=20, pitch=2.5, depth=4.0, sigma=4.0, shading=False),
+    "gelslim": Sensor("gelslim", rows=20, cols=20, pitch=2.0, depth=1.5, sigma=1.0, shading=True),
+}
+
+
+class RodGrasp(Env):
+    name = "rod"
+    state_dim = 3
+    action_dim = 3
+    action_low = -ACTION_HIGH
+    action_high = ACTION_HIGH
+    state_low = STATE_LOW
+    state_high = STATE_HIGH
+    distinct = np.array([2.0, 2.0, 0.05])      # poses this far apart in one coordinate are different
+    scan_step = np.array([0.5, 0.5, 0.01])     # the aliasing scan's grid along each coordinate
+
+    def __init__(self, sensor: str = "bubbles", rod_diameter_mm: float = 20.0):
+        if sensor not in SENSORS:
+            raise ValueError(f"sensor must be one of {list(SENSORS)}, got {sensor!r}")
+        check_real("rod_diameter_mm", rod_diameter_mm, minimum=0.0, strict=True)
+        self.sensor = SENSORS[sensor]
+        if not 2 * self.sensor.depth < rod_diameter_mm < ROD_LENGTH_MM:
+            raise ValueError(f"rod_diameter_mm must lie between twice the {sensor} squeeze depth "
+                             f"({2 * self.sensor.depth} mm) and the rod's length ({ROD_LENGTH_MM} mm), "
+                             f"got {rod_diameter_mm!r}")
+        self.rod_diameter_mm = float(rod_diameter_mm)
+        self.radius = self.rod_diameter_mm / 2
+        self.axis_end = ROD_LENGTH_MM / 2 - self.radius      # the axis segment is (0, +-axis_end)
+        self.obs_shape = (2, self.sensor.rows, self.sensor.cols)
+        self.goal_state = GOAL_STATE.copy()
+        self.pixels = self.sensor.pixel_coords()
+
+    @property
+    def settings(self) -> dict:
+        return {"sensor": self.sensor.name, "rod_diameter_mm": self.rod_diameter_mm}
+
+    @property
+    def radius_of_gyration(self) -> float:
+        """The rod's radius of gyration about a transverse axis, sqrt(L^2/12 + R^2/4), mm."""
+        return float(np.sqrt(ROD_LENGTH_MM ** 2 / 12 + self.radius ** 2 / 4))
+
+    def check_states(self, states, name: str = "states") -> np.ndarray:
+        """Validate poses: finite (n, 3) inside the state box."""
+        states = as_array(states, name, (None, 3))
+        if np.any(states < self.state_low) or np.any(states > self.state_high):
+            raise ValueError(f"{name} must lie in the state box [-20, 20] mm x [-20, 50] mm x "
+                             f"[-pi/2, pi/2] rad")
+        return states
+
+    def sample_states(self, n: int, rng) -> np.ndarray:
+        """n poses uniform in the state box, (n, 3) float64."""
+        return as_rng(rng).uniform(self.state_low, self.state_high, size=(n, 3))
+
+    def sample_actions_in_bounds(self, states, rng) -> np.ndarray:
+        """Per state, an action uniform in the part of the action box that keeps the pose in
+        the state box, (n, 3) float64."""
+        states, rng = self.check_states(states), as_rng(rng)
+        low = np.maximum(self.action_low, self.state_low - states)
+        high = np.minimum(self.action_high, self.state_high - states)
+        return rng.uniform(low, high)
+
+    def step(self, states, actions) -> np.ndarray:
+        """The regrasp s' = clip(s + clip(u, U), S), (n, 3), (n, 3) -> (n, 3) float64."""
+        states = self.check_states(states)
+        actions = self.applied_actions(actions)
+        if len(actions) != len(states):
+            raise ValueError(f"actions must have one row per state: got {len(actions)} actions "
+                             f"for {len(states)} states")
+        return np.clip(states + actions, self.state_low, self.state_high)
+
+    def pad_points(self, states) -> tuple[np.ndarray, np.ndarray]:
+        """Rod-frame positions (qx, qy) of the pixel centres, each (n, rows, cols) mm."""
+        states = self.check_states(states)
+        x, y, theta = (states[:, i, None, None] for i in range(3))
+        u, v = self.pixels[..., 0], self.pixels[..., 1]
+        c, s = np.cos(theta), np.sin(theta)
+        return x + c * u - s * v, y + s * u + c * v
+
+    def depth_from_squared_distance(self, r2: np.ndarray) -> np.ndarray:
+        """Penetration in mm, max(0, sqrt(R^2 - r^2) - (R - delta)), of a pad point at squared
+        distance r2 (mm^2) from the rod's axis segment (zero outside the rod, as delta < R)."""
+        chord = np.sqrt(np.maximum(self.radius ** 2 - r2, 0.0))
+        return np.maximum(chord - (self.radius - self.sensor.depth), 0.0)
+
+    def penetration(self, states) -> np.ndarray:
+        """How far the rod presses into the pad at each pixel, (n, rows, cols) mm: batched numpy."""
+        qx, qy = self.pad_points(states)
+        beyond = qy - np.clip(qy, -self.axis_end, self.axis_end)       # along the axis, past its ends
+        return self.depth_from_squared_distance(qx * qx + beyond * beyond)
+
+    def observe(self, states) -> np.ndarray:
+        """Both fingers' imprints, (n, 2, rows, cols) float32 in [0, 1]."""
+        right = self.sensor.imprint(self.penetration(states))
+        return np.stack([right[:, :, ::-1], right], axis=1).astype(np.float32)
+
+    def pose_error(self, states, goals) -> np.ndarray:
+        """SE(2) distance in mm, sqrt(dx^2 + dy^2 + (r_g dtheta)^2), (n,) float64."""
+        d = self._difference(states, goals)
+        return np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2 + (self.radius_of_gyration * d[:, 2]) ** 2)
+
+    def pose_score(self, states, goals) -> np.ndarray:
+        """The paper's eq. (6) as printed, dx^2 + dy^2 + r_g dtheta^2, (n,) float64."""
+        d = self._difference(states, goals)
+        return d[:, 0] ** 2 + d[:, 1] ** 2 + self.radius_of_gyration * d[:, 2] ** 2
+
+    def _difference(self, states, goals) -> np.ndarray:
+        states, goals = self.check_states(states), self.check_states(goals, "goals")
+        if len(goals) != len(states):
+            raise ValueError(f"goals must have one row per state: got {len(goals)} for {len(states)}")
+        return states - goals
+
+    # pymunk: the scene itself, and the reference renderer
+
+    def scene(self, state) -> tuple[pymunk.Space, pymunk.Body, pymunk.Segment]:
+        """A pymunk Space with the rod (a static capsule in the rod frame) and the gripper (a
+        kinematic body at the pad centre carrying the two pads, which do not collide) at
+        `state` (3,). Returns (space, gripper, rod)."""
+        x, y, theta = self.check_states(np.reshape(as_array(state, "state", (3,)), (1, 3)))[0]
+        space = pymunk.Space()
+        rod = pymunk.Segment(space.static_body, (0.0, -self.axis_end), (0.0, self.axis_end), self.radius)
+        gripper = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        gripper.position, gripper.angle = (x, y), theta
+        pads = [pymunk.Poly.create_box(gripper, self.sensor.size) for _ in ("left", "right")]
+        for pad in pads:
+            pad.filter = pymunk.ShapeFilter(group=1)
+            pad.color = (70, 130, 180, 110)          # translucent, for DrawOptions
+        space.add(rod, gripper, *pads)
+        space.reindex_shapes_for_body(gripper)
+        return space, gripper, rod
+
+    def reference_penetration(self, states) -> np.ndarray:
+        """`penetration` from pymunk: each pixel placed by the gripper body and measured by
+        `Segment.point_query` (distance r - R), (n, rows, cols) mm. Slow: the test oracle."""
+        states = self.check_states(states)
+        space, gripper, rod = self.scene(states[0])
+        out = np.empty((len(states), self.sensor.rows, self.sensor.cols))
+        for k, (x, y, theta) in enumerate(states):
+            gripper.position, gripper.angle = (x, y), theta
+            space.reindex_shapes_for_body(gripper)
+            for i, j in np.ndindex(self.pixels.shape[:2]):
+                point = gripper.local_to_world(tuple(self.pixels[i, j]))
+                r = rod.point_query(point).distance + self.radius
+                out[k, i, j] = self.depth_from_squared_distance(np.array(r * r))
+        return out
