@@ -11,7 +11,7 @@ from torch.distributions import MultivariateNormal, kl_divergence
 import tvad_mini as tv
 from tvad_mini import aliasing, course
 from tvad_mini.course import (ps01_aliasing, ps02_vad_loss, ps03_inference_by_search, ps04_lqr_mpc,
-                              ps05_latent_analysis)
+                              ps05_latent_analysis, ps06_rod)
 from tvad_mini.__main__ import main
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -322,3 +322,49 @@ def test_a_failed_check_shows_its_message_not_a_traceback():
     lines = failed.value._render_traceback_()
     assert len(lines) == 1 and "observe_state(" in lines[0] and "is not right" in lines[0]
     assert "<ndarray of shape (2, 2): [[1.0, 2.0], [3.0, 4.0]]>" == course.grading._short(np.array([[1, 2], [3, 4]]))
+
+
+def capsule_penetration(points, radius, half_length, depth, round_ends=True):
+    end = half_length - radius
+    along = np.clip(points[:, 1], -end, end) if round_ends else points[:, 1]
+    r = np.hypot(points[:, 0], points[:, 1] - along)
+    chord = np.sqrt(np.maximum(radius ** 2 - r ** 2, 0.0))
+    return np.where(r < radius, np.maximum(chord - (radius - depth), 0.0), 0.0)
+
+
+def test_ps06_capsule_penetration_rejects_an_endless_rod():
+    assert ps06_rod.check_capsule_penetration(capsule_penetration) == 3
+    with pytest.raises(course.CheckFailed, match="capsule_penetration.*round"):       # an infinite cylinder
+        ps06_rod.check_capsule_penetration(lambda *a: capsule_penetration(*a, round_ends=False))
+    with pytest.raises(course.CheckFailed, match="entries differ"):                  # forgot R - depth
+        ps06_rod.check_capsule_penetration(lambda p, r, h, d: capsule_penetration(p, r, h, r))
+
+
+def test_ps06_pose_error_rejects_the_printed_formula_and_a_thin_rod():
+    def pose_error(states, goals, diameter, r_g=None, squared=True):
+        r_g = np.sqrt(120.0 ** 2 / 12 + (diameter / 2) ** 2 / 4) if r_g is None else r_g
+        d = states - goals
+        angle = (r_g * d[:, 2]) ** 2 if squared else r_g * d[:, 2] ** 2
+        return np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2 + angle)
+
+    assert ps06_rod.check_pose_error(pose_error) == 3
+    with pytest.raises(course.CheckFailed, match="radius of gyration"):               # eq. (6) as printed
+        ps06_rod.check_pose_error(lambda s, g, d: pose_error(s, g, d, squared=False))
+    with pytest.raises(course.CheckFailed, match="radius of gyration"):               # a thin rod, L / sqrt(12)
+        ps06_rod.check_pose_error(lambda s, g, d: pose_error(s, g, d, r_g=120.0 / np.sqrt(12)))
+
+
+def test_ps06_along_axis_aliasing_rejects_comparing_a_pose_with_itself():
+    assert ps06_rod.check_along_axis_aliasing(lambda env, states: aliasing.axis_aliasing(env, states, 1)) == 2
+
+    def with_itself(env, states):
+        line = aliasing.scan_line(env, 1)
+        out = []
+        for state in states:
+            moved = np.repeat(state[None], len(line), 0)
+            moved[:, 1] = line
+            out.append(aliasing.matching(env, state, np.concatenate([moved, state[None]])).any())
+        return np.array(out)
+
+    with pytest.raises(course.CheckFailed, match="along_axis_aliased"):
+        ps06_rod.check_along_axis_aliasing(with_itself)
