@@ -29,9 +29,9 @@ def test_table1_layout():
 
 def test_unknown_task():
     with pytest.raises(ValueError, match="unknown task"):
-        run("rod", quick=True, out=None, json_path=None)
+        run("cartpole", quick=True, out=None, json_path=None)
     with pytest.raises(SystemExit):
-        main(["reproduce", "rod"])
+        main(["reproduce", "cartpole"])
 
 
 def test_quick_run_writes_table_json_and_figures(tmp_path, capsys):
@@ -63,3 +63,25 @@ def test_public_drops_private_keys():
     from tvad_mini.reproduce import public
     import numpy as np
     assert public({"a": 1, "_b": 2, "c": {"_d": 3, "e": [np.float64(1.5)]}}) == {"a": 1, "c": {"e": [1.5]}}
+
+
+def fake_rod_results():
+    stats = {}
+    for d in (20, 15, 30):
+        for metric, value in (("pose", 4.0), ("imprint", 2e-4)):
+            stats[f"{metric}_{d}_mean"], stats[f"{metric}_{d}_std"] = value, value / 2
+    stats.update({"reconstruction": 1e-3, "pred_1": 2e-3, "pred_5": 3e-3, "pred_10": 4e-3})
+    low = {k: v / 2 for k, v in stats.items()}
+    row = {"median": stats, "min": low, "max": {k: 2 * v for k, v in stats.items()}}
+    return {"rows": {"bubbles": {"ae": row, "vad": row}}, "seeds": [0, 1, 2], "diameters": [20.0, 15.0, 30.0],
+            "control": {"steps": 20, "n_trials": 50}}
+
+
+def test_rod_tables_layout():
+    from tvad_mini.tables import rod_tables
+    text = rod_tables(fake_rod_results())
+    assert "## Table 2, bubbles: final pose error [mm]" in text and "## Table 6, bubbles" in text
+    # ours, the paper's in brackets, then the range of the means over the seeds
+    assert "| VAD (ours) | 4.00 (5.23) | 2.00 (4.06) | 2.00 to 8.00 | 4.00 (10.91) |" in text
+    assert "| AE | 2.000e-04 (8.6062) |" in text
+    assert "medians over the training seeds [0, 1, 2]" in text.lower()

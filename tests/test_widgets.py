@@ -79,3 +79,30 @@ def test_noise_explorer_callbacks():
     box = widgets.noise_explorer(models, n_entries=20)
     box.children[0].value = 0.5
     plt.close("all")
+
+
+def test_rod_pose_explorer_counts_the_poses_alike(capsys):
+    worlds = {sensor: tv.make_env("rod", sensor=sensor) for sensor in ("bubbles", "gelslim")}
+    fig, others = widgets.rod_pose(worlds, "bubbles", 0.0, 20.0, 0.0)
+    plt.close(fig)
+    assert len(others) > 50 and np.all(others[:, 1] <= 18.5)       # the stretch below, tip out of view
+    box = widgets.rod_pose_explorer(worlds)
+    x, y, theta = box.children[0].children
+    y.value = 45.0                                                   # the goal: nothing alike
+    assert "0 other pose(s)" in capsys.readouterr().out
+    box.children[1].value = "gelslim"
+    assert "other pose(s)" in capsys.readouterr().out
+    plt.close("all")
+
+
+def test_rod_control_explorer_callbacks(capsys):
+    env = tv.make_env("rod", sensor="gelslim")
+    model = tv.make_model("ae", env, hidden=32)
+    tv.train(model, tv.collect(env, 10, 4, seed=0), seed=0, progress=False, steps=5)
+    trial = widgets.rod_trial({"gelslim": model}, "gelslim", 15.0, (5.0, 0.0, 0.2), steps=3)
+    assert trial["states"].shape == (1, 4, 3) and trial["error"] >= 0 and trial["env"].rod_diameter_mm == 15.0
+    box = widgets.rod_control_explorer({"gelslim": model})
+    assert "final pose error after 20 steps" in capsys.readouterr().out
+    box.children[1].children[1].value = 30.0                         # another rod
+    assert "final pose error" in capsys.readouterr().out
+    plt.close("all")

@@ -47,7 +47,8 @@ def reproduce(args) -> int:
     return 0
 
 
-TASKS = {"moving-block": "Table 1 with LQR and MPC rows", "latent-analysis": "Fig. B.4, Tables 4 and 5"}
+TASKS = {"moving-block": "Table 1 with LQR and MPC rows", "latent-analysis": "Fig. B.4, Tables 4 and 5",
+         "rod": "Tables 2 and 6, rod grasping with both sensors"}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -64,7 +65,7 @@ def build_parser() -> argparse.ArgumentParser:
     fig.set_defaults(run=figures)
     rep = commands.add_parser("reproduce", help="measure the paper's tables on our simulations")
     rep.add_argument("task", choices=list(TASKS), help="; ".join(f"{k}: {v}" for k, v in TASKS.items()))
-    rep.add_argument("--quick", action="store_true", help="quarter-length training, 30 trials: a smoke run, not the reference numbers")
+    rep.add_argument("--quick", action="store_true", help="a smoke run: moving-block and latent-analysis train for a quarter of the steps (not the reference numbers); rod uses training seed 0 only")
     rep.add_argument("--out", default=None, help="folder for the figures")
     rep.add_argument("--json", default=None, help="file for the numbers as JSON")
     rep.add_argument("--no-progress", action="store_true", help="no progress bars")

@@ -207,3 +207,18 @@ def axis_aliasing(env, states, axis: int, eps: float = ALIAS_EPS, chunk: int = 5
         distinct = np.abs(line - batch[:, axis, None]) >= env.distinct[axis]
         out[start:start + chunk] = np.any(alike & distinct, axis=1)
     return out
+
+
+def sharing_poses(env, state, eps: float = ALIAS_EPS) -> np.ndarray:
+    """Every pose on the scan lines through `state` (state_dim,) of a continuous world, at least
+    env.distinct away from it in the coordinate that moved, whose observation is within eps of
+    its own (the poses a sensor cannot tell from it), (m, state_dim)."""
+    state = np.asarray(state, dtype=np.float64)
+    found = []
+    for axis in range(len(state)):
+        line = scan_line(env, axis)
+        moved = np.repeat(state[None], len(line), axis=0)
+        moved[:, axis] = line
+        moved = moved[np.abs(line - state[axis]) >= env.distinct[axis]]
+        found.append(moved[matching(env, state, moved, eps)])
+    return np.concatenate(found)

@@ -8,7 +8,10 @@ library version, so a changed recipe never reuses a stale model.
 
 Tasks: "moving_block" (moves inside the grid, the reference), "moving_block_walls" (actions
 uniform in the box, so 31% of the moves hit a wall: the lesson on what walls do to linear
-latent dynamics) and "moving_block_full" (the sensor sees the whole grid: no aliasing).
+latent dynamics), "moving_block_full" (the sensor sees the whole grid: no aliasing), and
+"rod_bubbles" and "rod_gelslim" (paper section 5.3: 500 trajectories of 10 regrasps on the
+20 mm rod). `pretrained(task, kind, seed)`: the training seed, which also seeds the initial
+weights; results on the rod depend on it, so its evaluation trains several.
 """
 from __future__ import annotations
 
@@ -20,6 +23,7 @@ from .data import Trajectories, collect
 from .envs import make_env
 from .files import cache_dir
 from .models.latent_models import LatentModel, load_model, make_model
+from .settings import check_count
 from .training import TrainConfig, train
 from .version import __version__
 
@@ -58,16 +62,40 @@ FULL_WINDOW_MODELS = {
     "ad": {"config": {}, "train": {**MODELS["ad"]["train"], "steps": 3500}},
     "vad": {"config": MODELS["vad"]["config"], "train": {**MODELS["vad"]["train"], "steps": 3000}},
 }
+ROD_DATA = {"train": {"n_traj": 500, "horizon": 10, "seed": 0}, "test": {"n_traj": 500, "horizon": 10, "seed": 1}}
+# The rod recipes, measured on the 20 mm rod (LQR from 50 random starts, 20 steps, mean pose
+# error in mm; each 3000-step run 45-75 s on one core):
+# - without rollouts the codebook's chart folds: VAD 19.7 mm (bubbles) whatever the steps (5000),
+#   the width (256), the latent size (6) or init_log_var (0); the pose is not an affine function
+#   of the latent (R^2 0.01 for x). Prediction on 3-step rollouts ties each trajectory's entries
+#   together: VAD 2.2 and 2.7 mm (bubbles, seeds 0 and 1); 6-step rollouts: 43 mm (gelslim).
+# - VAD with init_log_var 1: gelslim 22.0 and 1.6 mm (seeds 0 and 2); init_log_var -1: bubbles
+#   10.1 and 11.2, gelslim 2.9, 10.2, 9.9 (seeds 0, 1, 3). w_cons 10: gelslim 24.0.
+# - Failures are the starts far off in x and theta: the pose runs into the box at y = 50 or
+#   -20, where the world stops it and the linear latent model no longer holds.
+ROD_TRAIN = {"steps": 3000, "lr": 1e-2, "codebook_lr": 0.1, "w_rec": 3.0, "w_cons": 3.0, "batch_size": 256,
+             "rollout_steps": 3}
+ROD_MODELS = {
+    "ae": {"config": {}, "train": {"steps": 3000, "lr": 3e-3, "batch_size": 256, "rollout_steps": 3}},
+    "e2c": {"config": {}, "train": {"steps": 3000, "lr": 3e-3, "batch_size": 256, "w_cons": 0.1, "rollout_steps": 3}},
+    "ad": {"config": {}, "train": ROD_TRAIN},
+    "vad": {"config": {"init_log_var": 1.0}, "train": ROD_TRAIN},
+}
 RECIPES = {
     "moving_block": {"world": MOVING_BLOCK, "data": {**DATA, "policy": "in_bounds"}, "models": MODELS, "seed": 0},
     "moving_block_walls": {"world": MOVING_BLOCK, "data": {**DATA, "policy": "uniform"}, "models": MODELS, "seed": 0},
     "moving_block_full": {"world": {"name": "moving_block", "settings": {"window": "full"}},
                           "data": {**DATA, "policy": "in_bounds"}, "models": FULL_WINDOW_MODELS, "seed": 0},
+    **{f"rod_{sensor}": {"world": {"name": "rod", "settings": {"sensor": sensor, "rod_diameter_mm": 20.0}},
+                         "data": {**ROD_DATA, "policy": "in_bounds"}, "models": ROD_MODELS, "seed": 0}
+       for sensor in ("bubbles", "gelslim")},
 }
 
 
-def recipe(task: str, kind: str) -> dict:
-    """The world, data, model config, training options and seed of `task` for model `kind`."""
+def recipe(task: str, kind: str, seed: int = 0) -> dict:
+    """The world, data, model config, training options and training seed of `task` for model
+    `kind`; `seed` (an int >= 0) is added to the recipe's own."""
+    check_count("seed", seed, minimum=0)
     if task not in RECIPES:
         raise ValueError(f"unknown task {task!r}; expected one of {sorted(RECIPES)}")
     models = RECIPES[task]["models"]
@@ -75,7 +103,7 @@ def recipe(task: str, kind: str) -> dict:
         raise ValueError(f"unknown model kind {kind!r} for task {task!r}; expected one of {list(models)}")
     task_recipe = RECIPES[task]
     return {"task": task, "kind": kind, "world": task_recipe["world"], "data": task_recipe["data"],
-            "seed": task_recipe["seed"], **models[kind]}
+            "seed": task_recipe["seed"] + seed, **models[kind]}
 
 
 def recipe_env(task: str):
@@ -95,24 +123,25 @@ def recipe_data(task: str) -> tuple[Trajectories, Trajectories]:
                  for part in ("train", "test"))
 
 
-def cache_path(task: str, kind: str) -> Path:
-    """The model file for this recipe and library version."""
-    key = json.dumps({"recipe": recipe(task, kind), "version": __version__}, sort_keys=True)
+def cache_path(task: str, kind: str, seed: int = 0) -> Path:
+    """The model file for this recipe, seed and library version."""
+    key = json.dumps({"recipe": recipe(task, kind, seed), "version": __version__}, sort_keys=True)
     digest = hashlib.sha256(key.encode()).hexdigest()[:16]
     return cache_dir() / f"{task}-{kind}-{digest}.pt"
 
 
-def pretrained(task: str, kind: str, progress: bool = False) -> LatentModel:
-    """The model of `kind` trained with `task`'s reference recipe, from the cache when it
-    is there (trained and cached otherwise, also when the cached file is unreadable)."""
-    spec, path = recipe(task, kind), cache_path(task, kind)
+def pretrained(task: str, kind: str, seed: int = 0, progress: bool = False) -> LatentModel:
+    """The model of `kind` trained with `task`'s reference recipe and training seed `seed`
+    (which also seeds its initial weights), from the cache when it is there (trained and
+    cached otherwise, also when the cached file is unreadable)."""
+    spec, path = recipe(task, kind, seed), cache_path(task, kind, seed)
     if path.exists():
         try:
             return load_model(path)
         except ValueError:
             pass  # a damaged cache file: retrain and overwrite it
     train_data, _ = recipe_data(task)
-    model = make_model(kind, recipe_env(task), **spec["config"])
+    model = make_model(kind, recipe_env(task), **{"init_seed": seed, **spec["config"]})
     train(model, train_data, seed=spec["seed"], progress=progress, config=TrainConfig.make(**spec["train"]))
     path.parent.mkdir(parents=True, exist_ok=True)
     model.save(path)

@@ -18,7 +18,7 @@ from .models import make_model
 from .recipes import pretrained, recipe, recipe_data, recipe_env
 from .tables import NAMES
 from .training import TrainConfig, train
-from .trials import closed_loop, control_trials
+from .trials import closed_loop, control_trials, rod_lqr_trials
 
 KINDS = ("ae", "e2c", "ad", "vad")
 CONTROL = {"steps": 10, "r": 0.1, "mpc_horizon": 10, "seed": 0}
@@ -154,6 +154,48 @@ def latent_figures(results: dict, out: Path) -> list[Path]:
     return [path]
 
 
+ROD_CONTROL = {"steps": 20, "r": 0.1, "n_trials": 50, "seed": 0}
+ROD_DIAMETERS = (20.0, 15.0, 30.0)          # mm: the training rod, then the two unseen ones
+ROD_SEEDS = (0, 1, 2)
+ROD_TEST_TRAJECTORIES = 100                 # of the 500 test trajectories, for the prediction errors
+SENSORS = ("bubbles", "gelslim")
+
+
+def rod_model(model, sensor: str, test) -> dict:
+    """One trained model's numbers: prediction errors on `test`, and for every rod the mean
+    and std of the final pose and imprint errors."""
+    errors = prediction_errors(model, test)
+    row = {"reconstruction": errors["reconstruction"], **{f"pred_{h}": errors[h] for h in HORIZONS}}
+    for diameter in ROD_DIAMETERS:
+        trial = rod_lqr_trials(model, sensor, diameter, **ROD_CONTROL)
+        for key, values in ((k, trial[k]) for k in ("pose", "imprint")):
+            row[f"{key}_{diameter:g}_mean"], row[f"{key}_{diameter:g}_std"] = float(values.mean()), float(values.std())
+    return row
+
+
+def rod(quick: bool = False, progress: bool = True) -> dict:
+    """Tables 2 and 6 for both sensors: the four models trained on the 20 mm rod with seeds
+    0, 1, 2 (seed 0 with `quick`), evaluated on rods of 20, 15 and 30 mm. Every number per
+    seed, and per model its median over the seeds ("median") and their range ("min", "max")."""
+    start = time.perf_counter()
+    seeds = ROD_SEEDS[:1] if quick else ROD_SEEDS
+    per_seed, summary = {}, {}
+    jobs = [(sensor, kind, seed) for seed in seeds for sensor in SENSORS for kind in KINDS]   # seed 0 first
+    for sensor, kind, seed in tqdm(jobs, desc="Tables 2 and 6", disable=not progress):
+        _, test = recipe_data(f"rod_{sensor}")
+        model = pretrained(f"rod_{sensor}", kind, seed=seed, progress=progress)
+        per_seed.setdefault(sensor, {}).setdefault(kind, {})[seed] = rod_model(model, sensor, test[:ROD_TEST_TRAJECTORIES])
+    for sensor in SENSORS:
+        for kind, runs in per_seed[sensor].items():
+            values = {key: np.array([run[key] for run in runs.values()]) for key in next(iter(runs.values()))}
+            summary.setdefault(sensor, {})[kind] = {
+                stat: {key: float(f(v)) for key, v in values.items()}
+                for stat, f in (("median", np.median), ("min", np.min), ("max", np.max))}
+    return {"task": "rod", "quick": quick, "seeds": list(seeds), "control": ROD_CONTROL,
+            "diameters": list(ROD_DIAMETERS), "per_seed": per_seed, "rows": summary,
+            "seconds": time.perf_counter() - start}
+
+
 def public(value):
     """`value` without the keys that start with "_" (models, arrays for plots), for JSON."""
     if isinstance(value, dict):
@@ -164,7 +206,8 @@ def public(value):
 
 
 TASKS = {"moving-block": (moving_block, tables.table1, moving_block_figures),
-         "latent-analysis": (latent_analysis, tables.latent_tables, latent_figures)}
+         "latent-analysis": (latent_analysis, tables.latent_tables, latent_figures),
+         "rod": (rod, tables.rod_tables, None)}     # lesson 06 draws the rod world
 
 
 def run(task: str, quick: bool, out, json_path, progress: bool = True) -> dict:
@@ -174,7 +217,7 @@ def run(task: str, quick: bool, out, json_path, progress: bool = True) -> dict:
     measure, markdown, figures = TASKS[task]
     results = measure(quick=quick, progress=progress)
     print(markdown(results))
-    if out is not None:
+    if out is not None and figures is not None:
         matplotlib.use("Agg")
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)

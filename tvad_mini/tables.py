@@ -135,3 +135,67 @@ def latent_tables(results: dict) -> str:
     return "\n\n".join(["## Latent topology (Fig. B.4)", topology_table(results["topology"]),
                          "## Table 5: noise sensitivity", table5(results["noise"]),
                          "## Table 4: embedding cost", table4(results["embedding"])])
+
+
+# The paper's Tables 2 and 6 (rod grasping): {sensor: {kind: {diameter: (mean, std)}}}.
+# Table 2 pose errors in mm; Table 6 final imprint errors (bubbles in 1e-6 m, gelslim unitless),
+# on the real sensors: our imprint errors are per-pixel MSE of simulated [0, 1] images instead.
+PAPER_TABLE2 = {
+    "bubbles": {"ae": {20: (41.79, 37.69), 15: (27.27, 36.92), 30: (53.86, 52.44)},
+                "e2c": {20: (25.29, 31.65), 15: (77.11, 58.14), 30: (31.08, 23.82)},
+                "ad": {20: (58.05, 36.27), 15: (65.46, 31.37), 30: (62.26, 39.04)},
+                "vad": {20: (5.23, 4.06), 15: (10.91, 3.99), 30: (7.68, 2.67)}},
+    "gelslim": {"ae": {20: (16.77, 22.67), 15: (27.27, 36.92), 30: (11.66, 16.29)},
+                "e2c": {20: (14.45, 15.15), 15: (18.22, 10.26), 30: (16.01, 9.69)},
+                "ad": {20: (64.13, 18.00), 15: (40.61, 36.96), 30: (80.22, 11.74)},
+                "vad": {20: (8.54, 16.01), 15: (8.98, 7.27), 30: (10.39, 19.83)}},
+}
+PAPER_TABLE6 = {
+    "bubbles": {"ae": {20: (8.6062, 4.3312), 15: (2.3818, 2.1589), 30: (15.269, 12.121)},
+                "e2c": {20: (5.9678, 5.2829), 15: (4.4046, 4.6345), 30: (3.9464, 2.0997)},
+                "ad": {20: (6.5889, 3.4163), 15: (3.3810, 1.9211), 30: (11.281, 3.8071)},
+                "vad": {20: (2.3723, 1.0926), 15: (0.6295, 0.2842), 30: (3.1057, 2.67)}},
+    "gelslim": {"ae": {20: (30.009, 9.90), 15: (27.22, 4.17), 30: (18.84, 8.319)},
+                "e2c": {20: (25.28, 7.576), 15: (29.20, 7.27), 30: (19.05, 5.79)},
+                "ad": {20: (21.076, 3.75), 15: (29.24, 11.45), 30: (15.98, 1.51)},
+                "vad": {20: (19.631, 12.252), 15: (23.91, 9.44), 30: (14.52, 6.34)}},
+}
+
+
+def rod_table(results: dict, sensor: str, metric: str, paper: dict, fmt) -> str:
+    """Table 2 (metric "pose") or Table 6 ("imprint") for one sensor: per rod the median over
+    seeds of each model's mean and std, with the paper's numbers in brackets, and the range of
+    the means over the seeds."""
+    diameters = results["diameters"]
+    head = "| Method | " + " | ".join(f"{d:g} mm{' (train)' if i == 0 else ''} Mean | Std | Means, min to max over seeds"
+                                       for i, d in enumerate(diameters)) + " |"
+    lines = [head, "|---" * (1 + 3 * len(diameters)) + "|"]
+    for kind, stats in results["rows"][sensor].items():
+        cells = []
+        for d in diameters:
+            mean, std = (stats["median"][f"{metric}_{d:g}_{s}"] for s in ("mean", "std"))
+            p_mean, p_std = paper[sensor][kind][int(d)]
+            low, high = (stats[s][f"{metric}_{d:g}_mean"] for s in ("min", "max"))
+            cells += [f"{fmt(mean)} ({p_mean:g})", f"{fmt(std)} ({p_std:g})", f"{fmt(low)} to {fmt(high)}"]
+        lines.append(f"| {NAMES[kind]} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def rod_tables(results: dict) -> str:
+    """`reproduce rod`: Tables 2 and 6 and the prediction errors, for each sensor."""
+    seeds, control = results["seeds"], results["control"]
+    parts = [f"Ours (paper). Medians over the training seeds {seeds} of the mean and std over "
+             f"{control['n_trials']} trials of {control['steps']} LQR steps from random starts to the goal pose "
+             "(paper: 20 trials); models trained on the 20 mm rod only."]
+    for sensor in results["rows"]:
+        rows = results["rows"][sensor]
+        parts += [f"## Table 2, {sensor}: final pose error [mm]",
+                  rod_table(results, sensor, "pose", PAPER_TABLE2, "{:.2f}".format),
+                  f"## Table 6, {sensor}: final imprint error (per-pixel MSE to the goal imprint; paper: "
+                  f"{'1e-6 m' if sensor == 'bubbles' else 'image difference'} on the real sensor)",
+                  rod_table(results, sensor, "imprint", PAPER_TABLE6, sci),
+                  f"## Prediction errors, {sensor} (20 mm rod, test trajectories; medians over seeds)",
+                  error_table({kind: {"reconstruction": r["median"]["reconstruction"],
+                                      **{h: r["median"][f"pred_{h}"] for h in (1, 5, 10)}}
+                               for kind, r in rows.items()})]
+    return "\n\n".join(parts)

@@ -7,6 +7,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .aliasing import aliased_mask
+from .control import LQR
+from .envs import make_env
+from .settings import check_count
 from .tracking import TRACKER_SEARCH, LatentTracker
 
 
@@ -71,3 +74,25 @@ def control_trials(env, n_trials: int = 100, seed: int = 0) -> tuple[np.ndarray,
     unaliased = states[~aliased_mask(env.observe(states))]
     rng = np.random.default_rng(seed)
     return env.sample_states(n_trials, rng), unaliased[rng.integers(0, len(unaliased), n_trials)]
+
+
+def goal_state_trials(env, n_trials: int = 50, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """The rod protocol (paper section 5.3): starts uniform in the state box, every goal the
+    world's unaliased `goal_state`. Returns (starts, goals), each (n_trials, state_dim)."""
+    check_count("n_trials", n_trials)
+    starts = env.sample_states(n_trials, np.random.default_rng(seed))
+    return starts, np.repeat(np.asarray(env.goal_state)[None], n_trials, axis=0)
+
+
+def rod_lqr_trials(model, sensor: str, diameter: float, n_trials: int = 50, steps: int = 20, r: float = 0.1,
+                   seed: int = 0) -> dict:
+    """The Table 2 and 6 protocol: LQR (R = r I) from the tracker's latent for `steps` steps, from
+    random starts to the goal pose, on a rod of `diameter` mm seen by `sensor`. Returns
+    {"pose": final pose errors (n,) mm, "imprint": per-trial MSE of the final imprint to the
+    goal's (n,), "result": the ClosedLoopResult, "env": the world}."""
+    env = make_env("rod", sensor=sensor, rod_diameter_mm=diameter)
+    starts, goals = goal_state_trials(env, n_trials, seed=seed)
+    result = closed_loop(env, model, LQR(model, r=r), starts, goals, steps, seed=seed)
+    final, goal = result.trajectory["obs"][:, -1], env.observe(goals)
+    return {"pose": result.errors, "imprint": ((final - goal) ** 2).reshape(len(goal), -1).mean(axis=1),
+            "result": result, "env": env}

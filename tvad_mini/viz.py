@@ -1,11 +1,15 @@
 """Plots of worlds, observations and aliasing figures (matplotlib)."""
 from __future__ import annotations
 
+import warnings
+
 import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.patches import Rectangle
+import pymunk.matplotlib_util
+from matplotlib.patches import Polygon, Rectangle
 
 from .envs.moving_block import MovingBlock
+from .envs.rod import RodGrasp
 
 
 def _axes(ax):
@@ -176,3 +180,60 @@ def plot_noise_inference(result: dict, level_index: int = 0):
         ax.legend(fontsize=7)
     fig.tight_layout()
     return fig
+
+
+# The rod world
+
+def pad_outline(env: RodGrasp, state) -> np.ndarray:
+    """The corners of the pad at `state` (3,) in the rod frame, (4, 2) mm."""
+    _, gripper, _ = env.scene(state)
+    return np.array([gripper.local_to_world(v) for v in next(iter(gripper.shapes)).get_vertices()])
+
+
+def draw_rod_scene(env: RodGrasp, state, ax=None, title: str | None = None, path=None, others=()):
+    """The pymunk scene at `state` (x, y, theta) drawn by pymunk's own DrawOptions: the rod
+    (static capsule) and the gripper's pads (kinematic), in the rod frame (mm); `path`
+    (m, 3) optionally traces the pad centre's earlier poses, and `others` (m, 3) marks other
+    pad poses (e.g. those that leave the same imprint): their centres, and the outlines of the
+    first and the last."""
+    ax = _axes(ax)
+    space, gripper, _ = env.scene(state)
+    with warnings.catch_warnings():     # pymunk 7.4 marks DrawOptions deprecated; it works, and is pinned
+        warnings.filterwarnings("ignore", "matplotlib_util.DrawOptions is deprecated", DeprecationWarning)
+        options = pymunk.matplotlib_util.DrawOptions(ax)
+    space.debug_draw(options)
+    others = np.asarray(others, dtype=float).reshape(-1, 3)
+    if len(others):
+        ax.plot(others[:, 0], others[:, 1], ".", c="k", ms=2, label="same imprint")
+        for other in others[[0, -1]]:
+            ax.add_patch(Polygon(pad_outline(env, other), fill=False, ec="k", ls=":", lw=0.8))
+    if path is not None:
+        path = np.asarray(path)
+        ax.plot(path[:, 0], path[:, 1], ".-", c="tab:red", lw=1, ms=3, label="pad centre")
+    tip = gripper.local_to_world((0, env.sensor.size[1] / 2))
+    ax.annotate("", xy=tip, xytext=gripper.position, arrowprops={"arrowstyle": "->", "color": "tab:blue"})
+    ax.set(xlim=(-50, 50), ylim=(-75, 85), aspect="equal", xlabel="x [mm]", ylabel="y [mm] (along the rod)",
+           title=title if title is not None else f"pose ({state[0]:.1f} mm, {state[1]:.1f} mm, {state[2]:.2f} rad)")
+    return ax
+
+
+def draw_imprints(obs, axes=None, title: str = ""):
+    """Both fingers' imprints (2, rows, cols), side by side; returns the two axes."""
+    if axes is None:
+        axes = plt.subplots(1, 2, figsize=(4.4, 2.6))[1]
+    for ax, channel, finger in zip(axes, np.asarray(obs), ("left", "right")):
+        ax.imshow(channel, cmap="magma", vmin=0, vmax=1)
+        ax.set(xticks=[], yticks=[], title=f"{title}{finger} finger".strip())
+    return axes
+
+
+def plot_rod_trial(env: RodGrasp, trajectory: dict, trial: int = 0, ax=None, title: str = ""):
+    """One closed-loop rod trial: the scene at its final pose, the pad centre's path and the
+    goal pose (dashed)."""
+    ax = _axes(ax)
+    states = trajectory["states"][trial]
+    draw_rod_scene(env, states[-1], ax=ax, path=states, title=title)
+    ax.add_patch(Polygon(pad_outline(env, env.goal_state), fill=False, ls="--", ec="tab:green", lw=1.2,
+                         label="goal pose"))
+    ax.legend(fontsize=7, loc="lower right")
+    return ax

@@ -11,6 +11,7 @@ from IPython.display import display
 from . import aliasing, viz
 from .analysis import NOISE_LEVELS, noise_sensitivity
 from .control import LQR, MPC
+from .envs import make_env
 from .envs.moving_block import MovingBlock
 from .tracking import TRACKER_SEARCH, LatentTracker
 from .trials import closed_loop
@@ -133,3 +134,77 @@ def noise_explorer(models: dict, n_entries: int = 300, seed: int = 0) -> W.Widge
     level.observe(lambda _: redraw_into(out, draw), "value")
     redraw_into(out, draw)
     return W.VBox([level, out])
+
+
+def rod_pose(worlds: dict, sensor: str, x: float, y: float, theta: float):
+    """The rod scene at (x, y, theta) with the poses that share its imprint outlined, and both
+    fingers' imprints. Returns (figure, sharing poses (m, 3))."""
+    env, state = worlds[sensor], np.array([x, y, theta])
+    others = aliasing.sharing_poses(env, state)
+    fig, axes = plt.subplots(1, 3, figsize=(10, 3.6), width_ratios=(1.3, 1, 1))
+    viz.draw_rod_scene(env, state, ax=axes[0], others=others)
+    viz.draw_imprints(env.observe(state[None])[0], axes=axes[1:])
+    fig.tight_layout()
+    return fig, others
+
+
+def rod_pose_explorer(worlds: dict) -> W.Widget:
+    """Sliders for the pad's pose in the rod frame and a sensor toggle: the scene, both
+    imprints, and how many poses along the scan lines share them. worlds: {sensor: env}."""
+    low, high = next(iter(worlds.values())).state_low, next(iter(worlds.values())).state_high
+    opts = {"continuous_update": False}
+    x = W.FloatSlider(0.0, min=low[0], max=high[0], step=0.5, description="x [mm]", **opts)
+    y = W.FloatSlider(10.0, min=low[1], max=high[1], step=0.5, description="y [mm]", **opts)
+    theta = W.FloatSlider(0.0, min=round(low[2], 2), max=round(high[2], 2), step=0.01, description="theta [rad]", **opts)
+    sensor = W.ToggleButtons(options=list(worlds), description="sensor")
+    out = W.Output()
+
+    def draw():
+        fig, others = rod_pose(worlds, sensor.value, x.value, y.value, theta.value)
+        print(f"{len(others)} other pose(s) on the three scan lines through this one leave the same imprint "
+              f"(max-abs difference below {aliasing.ALIAS_EPS})")
+        return fig
+
+    for control in (x, y, theta, sensor):
+        control.observe(lambda _: redraw_into(out, draw), "value")
+    redraw_into(out, draw)
+    return W.VBox([W.HBox([x, y, theta]), sensor, out])
+
+
+def rod_trial(models: dict, sensor: str, diameter: float, start, steps: int = 20, r: float = 0.1) -> dict:
+    """One LQR trial of the `sensor`'s model on a rod of `diameter` mm from `start` (3,) to the
+    goal pose; tv.closed_loop's trajectory plus "error" (final pose error, mm) and "env"."""
+    env = make_env("rod", sensor=sensor, rod_diameter_mm=diameter)
+    model = models[sensor]
+    result = closed_loop(env, model, LQR(model, r=r), np.atleast_2d(start), env.goal_state[None], steps)
+    return {**result.trajectory, "error": float(result.errors[0]), "env": env}
+
+
+def rod_control_explorer(models: dict, start=(-12.0, 5.0, 0.6)) -> W.Widget:
+    """Pick a start pose, the sensor and the rod's diameter; one model per sensor drives the
+    pad to the goal pose by LQR, and the figure shows the path and the final imprint against
+    the goal's. models: {sensor: model trained on the 20 mm rod}."""
+    opts = {"continuous_update": False}
+    x = W.FloatSlider(start[0], min=-20, max=20, step=0.5, description="start x", **opts)
+    y = W.FloatSlider(start[1], min=-20, max=50, step=0.5, description="start y", **opts)
+    theta = W.FloatSlider(start[2], min=-1.57, max=1.57, step=0.01, description="start theta", **opts)
+    sensor = W.ToggleButtons(options=list(models), description="sensor")
+    diameter = W.ToggleButtons(options=[("15 mm", 15.0), ("20 mm (train)", 20.0), ("30 mm", 30.0)], value=20.0,
+                               description="rod")
+    out = W.Output()
+
+    def draw():
+        trial = rod_trial(models, sensor.value, diameter.value, (x.value, y.value, theta.value))
+        env = trial["env"]
+        print(f"final pose error after 20 steps: {trial['error']:.1f} mm")
+        fig, axes = plt.subplots(1, 5, figsize=(15, 3.4), width_ratios=(1.3, 1, 1, 1, 1))
+        viz.plot_rod_trial(env, trial, ax=axes[0], title=f"{sensor.value}, {diameter.value:g} mm rod")
+        viz.draw_imprints(trial["obs"][0, -1], axes=axes[1:3], title="final ")
+        viz.draw_imprints(env.observe(env.goal_state[None])[0], axes=axes[3:], title="goal ")
+        fig.tight_layout()
+        return fig
+
+    for control in (x, y, theta, sensor, diameter):
+        control.observe(lambda _: redraw_into(out, draw), "value")
+    redraw_into(out, draw)
+    return W.VBox([W.HBox([x, y, theta]), W.HBox([sensor, diameter]), out])
