@@ -74,3 +74,20 @@ def test_recipe_data_and_cache_key(monkeypatch, tmp_path):
     assert recipe("moving_block", "vad")["data"]["train"]["n_traj"] == 500
     with pytest.raises(ValueError, match="kind"):
         recipe("moving_block", "gan")
+
+
+def test_rod_recipes_and_training_seeds(monkeypatch, tmp_path):
+    monkeypatch.setenv("TVAD_CACHE", str(tmp_path))
+    train_data, test_data = recipe_data("rod_gelslim")
+    assert (train_data.n_traj, train_data.horizon, test_data.n_traj) == (500, 10, 500)
+    assert train_data.obs.shape[2:] == (2, 20, 20) and recipe_data("rod_bubbles")[0].obs.shape[2:] == (2, 25, 20)
+    # 500 trajectories of 10 regrasps on the 20 mm rod that never hit the box
+    np.testing.assert_allclose(train_data.states[:, 1:], train_data.states[:, :-1] + train_data.actions, atol=1e-12)
+    assert recipe("rod_bubbles", "vad")["world"]["settings"] == {"sensor": "bubbles", "rod_diameter_mm": 20.0}
+    # each training seed has its own cached file; the moving block's seed-0 key is unchanged by the argument
+    paths = {cache_path("rod_bubbles", "vad", seed) for seed in (0, 1, 2)}
+    assert len(paths) == 3 and cache_path("moving_block", "vad") == cache_path("moving_block", "vad", 0)
+    assert recipe("rod_bubbles", "ad", 2)["seed"] == 2
+    for bad in (-1, 1.5, "0"):
+        with pytest.raises(ValueError, match="seed"):
+            recipe("rod_bubbles", "ad", bad)
