@@ -168,8 +168,8 @@ def rod_model(model, sensor: str, test) -> dict:
     row = {"reconstruction": errors["reconstruction"], **{f"pred_{h}": errors[h] for h in HORIZONS}}
     for diameter in ROD_DIAMETERS:
         trial = rod_lqr_trials(model, sensor, diameter, **ROD_CONTROL)
-        for key, values in ((k, trial[k]) for k in ("pose", "imprint")):
-            row[f"{key}_{diameter:g}_mean"], row[f"{key}_{diameter:g}_std"] = float(values.mean()), float(values.std())
+        for key in ("pose", "imprint"):
+            row[f"{key}_{diameter:g}_mean"], row[f"{key}_{diameter:g}_std"] = float(trial[key].mean()), float(trial[key].std())
     return row
 
 
