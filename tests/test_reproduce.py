@@ -27,6 +27,13 @@ def test_table1_layout():
     assert "| VAD (ours) | 0.50 | 90% | 0.00 | 100% | 1.50e-3 |" in table
 
 
+def test_jobs_only_where_a_task_runs_models_in_parallel():
+    with pytest.raises(ValueError, match="jobs"):
+        run("moving-block", quick=True, out=None, json_path=None, jobs=2)
+    with pytest.raises(ValueError, match="jobs"):
+        run("rod", quick=True, out=None, json_path=None, jobs=0)
+
+
 def test_unknown_task():
     with pytest.raises(ValueError, match="unknown task"):
         run("cartpole", quick=True, out=None, json_path=None)
@@ -85,3 +92,18 @@ def test_rod_tables_layout():
     assert "| VAD (ours) | 4.00 (5.23) | 2.00 (4.06) | 2.00 to 8.00 | 4.00 (10.91) |" in text
     assert "| AE | 2.000e-04 (8.6062) |" in text
     assert "medians over the training seeds [0, 1, 2]" in text.lower()
+
+
+def test_quick_rod_run(tmp_path, capsys):
+    """End to end with the seed-0 rod models (trained and cached on first use)."""
+    assert main(["reproduce", "rod", "--quick", "--no-progress", "--jobs", "2", "--json", str(tmp_path / "rod.json")]) == 0
+    printed = capsys.readouterr().out
+    for heading in ("Table 2, bubbles", "Table 6, gelslim", "Prediction errors, gelslim"):
+        assert heading in printed
+    numbers = json.loads((tmp_path / "rod.json").read_text())
+    assert numbers["seeds"] == [0] and set(numbers["rows"]) == {"bubbles", "gelslim"}
+    for sensor in ("bubbles", "gelslim"):
+        for kind, stats in numbers["rows"][sensor].items():
+            run = numbers["per_seed"][sensor][kind]["0"]
+            assert stats["median"] == run == stats["min"] == stats["max"]         # one seed: its own numbers
+            assert all(run[f"pose_{d}_mean"] >= 0 for d in (20, 15, 30)) and run["pred_10"] > 0

@@ -43,7 +43,7 @@ def figures(args) -> int:
 def reproduce(args) -> int:
     """Measure one of the paper's tables on our simulations."""
     from .reproduce import run
-    run(args.task, args.quick, args.out, args.json, progress=not args.no_progress)
+    run(args.task, args.quick, args.out, args.json, progress=not args.no_progress, jobs=args.jobs)
     return 0
 
 
@@ -69,6 +69,9 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--out", default=None, help="folder for the figures")
     rep.add_argument("--json", default=None, help="file for the numbers as JSON")
     rep.add_argument("--no-progress", action="store_true", help="no progress bars")
+    rep.add_argument("--jobs", type=int, default=1,
+                     help="rod: train and measure this many models at once, one process and torch thread each "
+                          "(2 on 2 cores halves the time; the numbers are the same)")
     rep.set_defaults(run=reproduce)
     return parser
 

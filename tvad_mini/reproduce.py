@@ -1,8 +1,11 @@
 """The paper's tables measured on our simulations: `python -m tvad_mini reproduce <task>`."""
 from __future__ import annotations
 
+import inspect
 import json
+import multiprocessing
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import matplotlib
@@ -16,6 +19,7 @@ from .control import LQR, MPC
 from .evaluate import history_errors, prediction_errors, unaliased_exactness
 from .models import make_model
 from .recipes import pretrained, recipe, recipe_data, recipe_env
+from .settings import check_count
 from .tables import NAMES
 from .training import TrainConfig, train
 from .trials import closed_loop, control_trials, rod_lqr_trials
@@ -173,18 +177,32 @@ def rod_model(model, sensor: str, test) -> dict:
     return row
 
 
-def rod(quick: bool = False, progress: bool = True) -> dict:
+def rod_job(sensor: str, kind: str, seed: int, progress: bool = False) -> dict:
+    """One model of the rod tables: trained (or loaded from the cache) and measured."""
+    _, test = recipe_data(f"rod_{sensor}")
+    model = pretrained(f"rod_{sensor}", kind, seed=seed, progress=progress)
+    return rod_model(model, sensor, test[:ROD_TEST_TRAJECTORIES])
+
+
+def rod(quick: bool = False, progress: bool = True, jobs: int = 1) -> dict:
     """Tables 2 and 6 for both sensors: the four models trained on the 20 mm rod with seeds
     0, 1, 2 (seed 0 with `quick`), evaluated on rods of 20, 15 and 30 mm. Every number per
-    seed, and per model its median over the seeds ("median") and their range ("min", "max")."""
+    seed, and per model its median over the seeds ("median") and their range ("min", "max").
+    `jobs` > 1 trains and measures that many models at once, in worker processes of one torch
+    thread each (the numbers are the same)."""
+    check_count("jobs", jobs)
     start = time.perf_counter()
     seeds = ROD_SEEDS[:1] if quick else ROD_SEEDS
+    todo = [(sensor, kind, seed) for seed in seeds for sensor in SENSORS for kind in KINDS]   # seed 0 first
+    bar = {"desc": "Tables 2 and 6", "total": len(todo), "disable": not progress}
+    if jobs == 1:
+        rows = [rod_job(*job, progress=progress) for job in tqdm(todo, **bar)]
+    else:
+        with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+            rows = list(tqdm(pool.map(rod_job, *zip(*todo)), **bar))
     per_seed, summary = {}, {}
-    jobs = [(sensor, kind, seed) for seed in seeds for sensor in SENSORS for kind in KINDS]   # seed 0 first
-    for sensor, kind, seed in tqdm(jobs, desc="Tables 2 and 6", disable=not progress):
-        _, test = recipe_data(f"rod_{sensor}")
-        model = pretrained(f"rod_{sensor}", kind, seed=seed, progress=progress)
-        per_seed.setdefault(sensor, {}).setdefault(kind, {})[seed] = rod_model(model, sensor, test[:ROD_TEST_TRAJECTORIES])
+    for (sensor, kind, seed), row in zip(todo, rows):
+        per_seed.setdefault(sensor, {}).setdefault(kind, {})[seed] = row
     for sensor in SENSORS:
         for kind, runs in per_seed[sensor].items():
             values = {key: np.array([run[key] for run in runs.values()]) for key in next(iter(runs.values()))}
@@ -208,14 +226,18 @@ def public(value):
 TASKS = {"moving-block": (moving_block, tables.table1, moving_block_figures),
          "latent-analysis": (latent_analysis, tables.latent_tables, latent_figures),
          "rod": (rod, tables.rod_tables, None)}     # lesson 06 draws the rod world
+PARALLEL = [task for task, (measure, _, _) in TASKS.items() if "jobs" in inspect.signature(measure).parameters]
 
 
-def run(task: str, quick: bool, out, json_path, progress: bool = True) -> dict:
-    """Run a task, print its tables, write figures to `out` and the numbers to `json_path`."""
+def run(task: str, quick: bool, out, json_path, progress: bool = True, jobs: int = 1) -> dict:
+    """Run a task, print its tables, write figures to `out` and the numbers to `json_path`;
+    `jobs` > 1 (tasks that train many models: rod) runs that many models at once."""
     if task not in TASKS:
         raise ValueError(f"unknown task {task!r}; expected one of {sorted(TASKS)}")
     measure, markdown, figures = TASKS[task]
-    results = measure(quick=quick, progress=progress)
+    if jobs != 1 and task not in PARALLEL:
+        raise ValueError(f"jobs: task {task!r} runs in one process; only {PARALLEL} take jobs > 1")
+    results = measure(quick=quick, progress=progress, **({"jobs": jobs} if jobs != 1 else {}))
     print(markdown(results))
     if out is not None and figures is not None:
         matplotlib.use("Agg")
