@@ -190,21 +190,28 @@ def scan_line(env, axis: int) -> np.ndarray:
     return np.linspace(low, high, int(round((high - low) / step)) + 1)
 
 
+def lines_through(env, states, axis: int) -> np.ndarray:
+    """Each state (n, state_dim) moved to every value of scan_line(env, axis),
+    (n, G, state_dim)."""
+    line = scan_line(env, axis)
+    moved = np.repeat(np.asarray(states, dtype=np.float64)[:, None], len(line), axis=1)
+    moved[:, :, axis] = line
+    return moved
+
+
 def axis_aliasing(env, states, axis: int, eps: float = ALIAS_EPS, chunk: int = 50) -> np.ndarray:
     """(n,) bool: which states (n, state_dim) of a continuous world share their observation
     with another state on the line through them along coordinate `axis` (every value of
     scan_line(env, axis) at least env.distinct[axis] away from their own)."""
     states = np.asarray(states, dtype=np.float64)
-    line = scan_line(env, axis)
     out = np.empty(len(states), dtype=bool)
     for start in range(0, len(states), chunk):
         batch = states[start:start + chunk]
+        moved = lines_through(env, batch, axis)                                  # (b, G, ds)
         own = env.observe(batch).reshape(len(batch), 1, -1)
-        moved = np.repeat(batch, len(line), axis=0)
-        moved[:, axis] = np.tile(line, len(batch))
-        seen = env.observe(moved).reshape(len(batch), len(line), -1)
+        seen = env.observe(moved.reshape(-1, env.state_dim)).reshape(*moved.shape[:2], -1)
         alike = np.abs(seen - own).max(axis=2) < eps
-        distinct = np.abs(line - batch[:, axis, None]) >= env.distinct[axis]
+        distinct = np.abs(moved[:, :, axis] - batch[:, axis, None]) >= env.distinct[axis]
         out[start:start + chunk] = np.any(alike & distinct, axis=1)
     return out
 
@@ -216,9 +223,7 @@ def sharing_poses(env, state, eps: float = ALIAS_EPS) -> np.ndarray:
     state = np.asarray(state, dtype=np.float64)
     found = []
     for axis in range(len(state)):
-        line = scan_line(env, axis)
-        moved = np.repeat(state[None], len(line), axis=0)
-        moved[:, axis] = line
-        moved = moved[np.abs(line - state[axis]) >= env.distinct[axis]]
+        moved = lines_through(env, state[None], axis)[0]
+        moved = moved[np.abs(moved[:, axis] - state[axis]) >= env.distinct[axis]]
         found.append(moved[matching(env, state, moved, eps)])
     return np.concatenate(found)

@@ -85,13 +85,16 @@ def goal_state_trials(env, n_trials: int = 50, seed: int = 0) -> tuple[np.ndarra
 
 
 def rod_lqr_trials(model, sensor: str, diameter: float, n_trials: int = 50, steps: int = 20, r: float = 0.1,
-                   seed: int = 0) -> dict:
+                   seed: int = 0, starts=None) -> dict:
     """The Table 2 and 6 protocol: LQR (R = r I) from the tracker's latent for `steps` steps, from
-    random starts to the goal pose, on a rod of `diameter` mm seen by `sensor`. Returns
-    {"pose": final pose errors (n,) mm, "imprint": per-trial MSE of the final imprint to the
-    goal's (n,), "result": the ClosedLoopResult, "env": the world}."""
+    random starts (or the given `starts`, (n, 3)) to the goal pose, on a rod of `diameter` mm
+    seen by `sensor`. Returns {"pose": final pose errors (n,) mm, "imprint": per-trial MSE of
+    the final imprint to the goal's (n,), "result": the ClosedLoopResult, "env": the world}."""
     env = make_env("rod", sensor=sensor, rod_diameter_mm=diameter)
-    starts, goals = goal_state_trials(env, n_trials, seed=seed)
+    if starts is None:
+        starts, goals = goal_state_trials(env, n_trials, seed=seed)
+    else:
+        goals = np.repeat(env.goal_state[None], len(starts), axis=0)
     result = closed_loop(env, model, LQR(model, r=r), starts, goals, steps, seed=seed)
     final, goal = result.trajectory["obs"][:, -1], env.observe(goals)
     return {"pose": result.errors, "imprint": ((final - goal) ** 2).reshape(len(goal), -1).mean(axis=1),

@@ -11,10 +11,9 @@ from IPython.display import display
 from . import aliasing, viz
 from .analysis import NOISE_LEVELS, noise_sensitivity
 from .control import LQR, MPC
-from .envs import make_env
 from .envs.moving_block import MovingBlock
 from .tracking import TRACKER_SEARCH, LatentTracker
-from .trials import closed_loop
+from .trials import closed_loop, rod_lqr_trials
 
 
 def redraw_into(out: W.Output, draw) -> None:
@@ -174,10 +173,8 @@ def rod_pose_explorer(worlds: dict) -> W.Widget:
 def rod_trial(models: dict, sensor: str, diameter: float, start, steps: int = 20, r: float = 0.1) -> dict:
     """One LQR trial of the `sensor`'s model on a rod of `diameter` mm from `start` (3,) to the
     goal pose; tv.closed_loop's trajectory plus "error" (final pose error, mm) and "env"."""
-    env = make_env("rod", sensor=sensor, rod_diameter_mm=diameter)
-    model = models[sensor]
-    result = closed_loop(env, model, LQR(model, r=r), np.atleast_2d(start), env.goal_state[None], steps)
-    return {**result.trajectory, "error": float(result.errors[0]), "env": env}
+    trial = rod_lqr_trials(models[sensor], sensor, diameter, steps=steps, r=r, starts=np.atleast_2d(start))
+    return {**trial["result"].trajectory, "error": float(trial["pose"][0]), "env": trial["env"]}
 
 
 def rod_control_explorer(models: dict, start=(-12.0, 5.0, 0.6)) -> W.Widget:
