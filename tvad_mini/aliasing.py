@@ -186,6 +186,8 @@ def matching(env, state, candidates, eps: float = ALIAS_EPS) -> np.ndarray:
 def scan_line(env, axis: int) -> np.ndarray:
     """The values of coordinate `axis` an aliasing scan visits: its whole range at the world's
     scan_step, (G,)."""
+    if axis not in range(env.state_dim):
+        raise ValueError(f"axis must be one of {list(range(env.state_dim))} (a coordinate of the state), got {axis!r}")
     low, high, step = env.state_low[axis], env.state_high[axis], env.scan_step[axis]
     return np.linspace(low, high, int(round((high - low) / step)) + 1)
 

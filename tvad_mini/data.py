@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import zipfile
+import zlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,12 +26,12 @@ class Trajectories:
     actions: np.ndarray
 
     def __post_init__(self):
-        n, t1 = self.states.shape[:2]
-        if self.states.ndim != 3 or self.obs.shape[:2] != (n, t1) or self.actions.ndim != 3 \
-                or self.actions.shape[:2] != (n, t1 - 1):
+        shapes = [np.shape(a) for a in (self.states, self.obs, self.actions)]
+        if len(shapes[0]) != 3 or len(shapes[1]) < 2 or len(shapes[2]) != 3 \
+                or shapes[1][:2] != shapes[0][:2] or shapes[2][:2] != (shapes[0][0], shapes[0][1] - 1):
             raise ValueError(
                 "Trajectories needs states (N, T+1, ds), obs (N, T+1, ...) and actions (N, T, du); "
-                f"got states {self.states.shape}, obs {self.obs.shape}, actions {self.actions.shape}")
+                f"got states {shapes[0]}, obs {shapes[1]}, actions {shapes[2]}")
 
     @property
     def n_traj(self) -> int:
@@ -70,7 +71,7 @@ class Trajectories:
                 arrays = {name: f[name] for name in f.files}
         except FileNotFoundError:
             raise
-        except (OSError, EOFError, ValueError, zipfile.BadZipFile) as err:
+        except (OSError, EOFError, ValueError, zipfile.BadZipFile, zlib.error) as err:
             raise ValueError(f"{path} is not a readable Trajectories file: {err}") from err
         missing = {"states", "obs", "actions"} - set(arrays)
         if missing:
@@ -93,7 +94,7 @@ def collect(env: Env, n_traj: int, horizon: int, seed: int = 0, policy: str = "i
     check_count("horizon", horizon)
     if policy not in POLICIES:
         raise ValueError(f"policy must be one of {POLICIES}, got {policy!r}")
-    rng = as_rng(seed)
+    rng = as_rng(seed, "seed")
     states = [env.sample_states(n_traj, rng)]
     actions = []
     for _ in range(horizon):

@@ -45,6 +45,8 @@ def closed_loop(env, model, controller, start_states, goal_states, steps: int = 
     goals = np.asarray(goal_states)
     if starts.shape != goals.shape:
         raise ValueError(f"start_states and goal_states must have the same shape, got {starts.shape} and {goals.shape}")
+    if len(starts) == 0:
+        raise ValueError("start_states must hold at least one state, got none")
     env.pose_error(starts, goals)                                   # validates both
     if int(steps) < 1:
         raise ValueError(f"steps must be >= 1, got {steps}")

@@ -4,15 +4,22 @@ from __future__ import annotations
 import numpy as np
 
 from ..arrays import as_array
+from ..settings import check_count
 
 
-def as_rng(rng) -> np.random.Generator:
-    """Accept a numpy Generator or an integer seed."""
+def as_rng(rng, name: str = "rng") -> np.random.Generator:
+    """Accept a numpy Generator or an integer seed >= 0 (ValueError naming `name` otherwise)."""
     if isinstance(rng, np.random.Generator):
         return rng
-    if isinstance(rng, (int, np.integer)) and not isinstance(rng, bool):
+    if isinstance(rng, (int, np.integer)) and not isinstance(rng, bool) and rng >= 0:
         return np.random.default_rng(int(rng))
-    raise ValueError(f"rng must be a numpy Generator or an int seed, got {type(rng).__name__}")
+    raise ValueError(f"{name} must be a numpy Generator or an integer seed >= 0, got {rng!r}")
+
+
+def sampler(n, rng) -> tuple[int, np.random.Generator]:
+    """Validate the arguments of a sample_* method: a count n >= 0 and a Generator or seed."""
+    check_count("n", n, minimum=0)
+    return int(n), as_rng(rng)
 
 
 class Env:
@@ -46,7 +53,7 @@ class Env:
 
     def sample_actions(self, n: int, rng) -> np.ndarray:
         """n actions drawn uniformly from the action box, (n, action_dim)."""
-        rng = as_rng(rng)
+        n, rng = sampler(n, rng)
         return rng.uniform(self.action_low, self.action_high, size=(n, self.action_dim))
 
     def sample_actions_in_bounds(self, states, rng) -> np.ndarray:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..arrays import as_array
-from .base import Env, as_rng
+from .base import Env, as_rng, sampler
 
 
 class MovingBlock(Env):
@@ -45,12 +45,12 @@ class MovingBlock(Env):
 
     def sample_states(self, n: int, rng) -> np.ndarray:
         """n states drawn uniformly with replacement, (n, 2) int64."""
-        rng = as_rng(rng)
+        n, rng = sampler(n, rng)
         return rng.integers(0, self.state_high + 1, size=(n, 2)).astype(np.int64)
 
     def sample_actions(self, n: int, rng) -> np.ndarray:
         """n integer actions uniform in [-3, 3]^2, (n, 2) float64."""
-        rng = as_rng(rng)
+        n, rng = sampler(n, rng)
         return rng.integers(-3, 4, size=(n, 2)).astype(np.float64)
 
     def sample_actions_in_bounds(self, states, rng) -> np.ndarray:

@@ -27,7 +27,7 @@ from scipy.ndimage import gaussian_filter
 
 from ..arrays import as_array
 from ..settings import check_real
-from .base import Env, as_rng
+from .base import Env, as_rng, sampler
 
 ROD_LENGTH_MM = 120.0                          # tip to tip
 STATE_LOW = np.array([-20.0, -20.0, -np.pi / 2])
@@ -125,7 +125,8 @@ class RodGrasp(Env):
 
     def sample_states(self, n: int, rng) -> np.ndarray:
         """n poses uniform in the state box, (n, 3) float64."""
-        return as_rng(rng).uniform(self.state_low, self.state_high, size=(n, 3))
+        n, rng = sampler(n, rng)
+        return rng.uniform(self.state_low, self.state_high, size=(n, 3))
 
     def sample_actions_in_bounds(self, states, rng) -> np.ndarray:
         """Per state, an action uniform in the part of the action box that keeps the pose in

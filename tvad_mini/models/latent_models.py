@@ -64,7 +64,13 @@ class LatentModel(nn.Module):
         return self.dynamics.B
 
     def check_obs(self, obs, name: str = "obs") -> torch.Tensor:
-        return as_tensor(obs, name, self.obs_shape)
+        """A batch of observations (B, *obs_shape) with values in [0, 1] (the decoder's are
+        Bernoulli probabilities: a 0/255 image is refused, not silently rescaled)."""
+        obs = as_tensor(obs, name, self.obs_shape)
+        if obs.min() < 0 or obs.max() > 1:
+            raise ValueError(f"{name} must hold values in [0, 1], got values from {float(obs.min()):g} "
+                             f"to {float(obs.max()):g}")
+        return obs
 
     def check_latent(self, z, name: str = "z") -> torch.Tensor:
         return as_tensor(z, name, (self.latent_dim,))
