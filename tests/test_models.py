@@ -213,3 +213,16 @@ def test_save_leaves_no_temporary_file_and_usual_permissions(tmp_path, trained, 
     assert [p.name for p in tmp_path.iterdir()] == ["m.pt"] and (tmp_path / "m.pt").read_bytes() == before
     with pytest.raises(FileNotFoundError, match="missing"):
         trained["ae"].save(tmp_path / "missing" / "m.pt")
+
+
+def test_a_temporary_file_left_by_a_kill_goes_at_the_next_write(tmp_path, trained):
+    import os
+    import time
+    stale, fresh = tmp_path / ".m.pt.abc123.tmp", tmp_path / ".m.pt.def456.tmp"
+    for leftover in (stale, fresh):
+        leftover.write_bytes(b"half a model")
+    old = time.time() - 3600
+    os.utime(stale, (old, old))
+    trained["ae"].save(tmp_path / "m.pt")
+    # the hour-old one was a killed writer's; a recent one may belong to a writer still at work
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".m.pt.def456.tmp", "m.pt"]

@@ -91,3 +91,23 @@ def test_rod_recipes_and_training_seeds(monkeypatch, tmp_path):
     for bad in (-1, 1.5, "0"):
         with pytest.raises(ValueError, match="seed"):
             recipe("rod_bubbles", "ad", bad)
+
+
+def test_pretrained_interrupted_mid_training_leaves_the_cache_as_it_was(monkeypatch, tmp_path):
+    from tvad_mini.recipes import pretrained
+    monkeypatch.setenv("TVAD_CACHE", str(tmp_path))
+    path = cache_path("moving_block", "ae")
+    path.write_bytes(b"a damaged cache file")             # pretrained will try to retrain over it
+    calls = {"n": 0}
+    real_step = torch.optim.Adam.step
+
+    def step_then_ctrl_c(self, *args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 5:
+            raise KeyboardInterrupt
+        return real_step(self, *args, **kwargs)
+    monkeypatch.setattr(torch.optim.Adam, "step", step_then_ctrl_c)
+    with pytest.raises(KeyboardInterrupt):
+        pretrained("moving_block", "ae")
+    assert calls["n"] == 5                                  # it was training when the interrupt came
+    assert [p.name for p in tmp_path.iterdir()] == [path.name] and path.read_bytes() == b"a damaged cache file"
