@@ -202,3 +202,16 @@ def test_unaliased_exactness_counts_one_step_predictions(ad, env, data):
             with torch.no_grad():
                 hits.append(bool(((ad.decode(z)[0] > 0.5) == (torch.as_tensor(subset.obs[n, t + 1]) > 0.5)).all()))
     assert got == pytest.approx(np.mean(hits))
+
+
+@pytest.mark.parametrize("kind", ["ad", "vad"])
+def test_embed_of_a_row_does_not_depend_on_its_batch_mates(kind):
+    env = tv.make_env("moving_block")
+    model = tv.make_model(kind, env, hidden=16)
+    tv.train(model, tv.collect(env, 30, 5, seed=0), seed=0, progress=False, steps=30)
+    obs = torch.as_tensor(env.observe(env.all_states()))
+    together = model.embed(obs)
+    alone = torch.cat([model.embed(obs[i:i + 1]) for i in range(0, len(obs), 7)])
+    pairs = torch.cat([model.embed(obs[[i, (i + 50) % len(obs)]])[:1] for i in range(0, len(obs), 7)])
+    torch.testing.assert_close(alone, together[::7], atol=1e-5, rtol=0)
+    torch.testing.assert_close(pairs, together[::7], atol=1e-5, rtol=0)

@@ -48,11 +48,12 @@ def matching_entries(codebook: Codebook, obs: torch.Tensor) -> torch.Tensor:
 def spread_entries(latents: torch.Tensor, allowed: torch.Tensor, n: int, gen: torch.Generator) -> torch.Tensor:
     """Farthest-point sampling: per row, n allowed entries spread over their latents.
 
-    latents (C, n_z), allowed (B, C) bool -> indices (B, n). The first pick is random; each
-    next one is the allowed entry farthest from those picked (repeats once all coincide).
-    Batched over rows; the loop runs over the n picks.
+    latents (C, n_z), allowed (B, C) bool -> indices (B, n). The first pick is the allowed
+    entry with the highest of C random scores drawn once for all rows (so a row's picks do not
+    depend on the other rows); each next one is the allowed entry farthest from those picked
+    (repeats once all coincide). Batched over rows; the loop runs over the n picks.
     """
-    score = torch.where(allowed, torch.rand(allowed.shape, generator=gen), -1.0)
+    score = torch.where(allowed, torch.rand(allowed.shape[1], generator=gen), -1.0)
     picks = [score.argmax(dim=1)]
     far = torch.where(allowed, torch.inf, -1.0)
     for _ in range(n - 1):
@@ -66,14 +67,16 @@ def initial_candidates(codebook: Codebook, obs: torch.Tensor, config: SearchConf
                        gen: torch.Generator) -> torch.Tensor:
     """obs (B, *obs_shape) -> starting candidates (B, K, n_z): n_top codebook latents spread
     (farthest-point) over the entries whose training observation matches obs, plus
-    noise * std Gaussian noise, then K - n_top uniform samples over the codebook's box."""
+    noise * std Gaussian noise, then K - n_top uniform samples over the codebook's box. The
+    noise and the uniform samples are drawn once and shared by every row, so a row's
+    candidates depend on its own observation alone."""
     low, high, std = codebook.stats()
     n_top = min(config.n_top, config.n_candidates, len(codebook))
     latents = codebook.mean.detach()
     top = latents[spread_entries(latents, matching_entries(codebook, obs), n_top, gen)]   # (B, n_top, n_z)
-    top = top + config.noise * std * torch.randn(top.shape, generator=gen)
-    uniform = low + (high - low) * torch.rand(len(obs), config.n_candidates - n_top, len(low), generator=gen)
-    return torch.cat([top, uniform], dim=1)
+    top = top + config.noise * std * torch.randn(n_top, len(low), generator=gen)
+    uniform = low + (high - low) * torch.rand(config.n_candidates - n_top, len(low), generator=gen)
+    return torch.cat([top, uniform.expand(len(obs), -1, -1)], dim=1)
 
 
 def candidate_losses(decoder: Decoder, z: torch.Tensor, obs: torch.Tensor) -> torch.Tensor:
@@ -86,23 +89,31 @@ def refine(decoder: Decoder, z: torch.Tensor, obs: torch.Tensor, steps: int, lr:
            tol: float = 0.0, patience: int = 3) -> torch.Tensor:
     """Up to `steps` Adam steps on every candidate at once, decoder frozen: (B, K, n_z) ->
     (B, K, n_z). Adam acts elementwise and each candidate's loss depends on it alone, so this
-    equals optimising each candidate separately. With tol > 0 it stops once no row's best
-    loss has fallen by more than tol (BCE summed over pixels) for `patience` steps in a row:
-    the answer has converged (the other candidates may still be moving)."""
+    equals optimising each candidate separately. With tol > 0 each row stops on its own once
+    its best loss has not fallen by more than tol (BCE summed over pixels) for `patience`
+    steps in a row: its answer has converged, and it keeps the candidates it had then (the
+    others go on), so a row's result does not depend on the other rows."""
     z = z.detach().clone().requires_grad_(True)
     optimizer = torch.optim.Adam([z], lr=lr)
-    previous, still = None, 0
+    done = z.detach().clone()
+    active = torch.ones(len(z), dtype=torch.bool)
+    previous, still = None, torch.zeros(len(z), dtype=torch.long)
     for _ in range(steps):
         losses = candidate_losses(decoder, z, obs)
         if tol > 0:
             best = losses.detach().min(dim=1).values
-            still = still + 1 if previous is not None and float((previous - best).max()) <= tol else 0
-            if still >= patience:      # converged
+            if previous is not None:
+                still = torch.where(previous - best <= tol, still + 1, 0)
+            stopping = active & (still >= patience)
+            done[stopping] = z.detach()[stopping]
+            active &= ~stopping
+            if not active.any():
                 break
             previous = best
         (z.grad,) = torch.autograd.grad(losses.sum(), z)
         optimizer.step()
-    return z.detach()
+    done[active] = z.detach()[active]
+    return done
 
 
 def pick(z: torch.Tensor, losses: torch.Tensor) -> torch.Tensor:
