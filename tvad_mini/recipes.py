@@ -73,8 +73,8 @@ ROD_DATA = {"train": {"n_traj": 500, "horizon": 10, "seed": 0}, "test": {"n_traj
 #   10.1 and 11.2, gelslim 2.9, 10.2, 9.9 (seeds 0, 1, 3). w_cons 10: gelslim 24.0.
 # - Failures are the starts far off in x and theta: the pose runs into the box at y = 50 or
 #   -20, where the world stops it and the linear latent model no longer holds.
-# - `reproduce rod` with this recipe (seeds 0, 1, 2; 50 starts from seed 0), 20 mm rod: VAD 2.0,
-#   1.4, 6.2 mm (bubbles) and 22.9, 7.5, 49.7 (gelslim); see README for every model and rod.
+# - `reproduce rod` with this recipe (seeds 0, 1, 2; 50 starts from seed 0), 20 mm rod: VAD 2.8,
+#   2.6, 5.0 mm (bubbles) and 16.3, 6.6, 64.7 (gelslim); see README for every model and rod.
 ROD_TRAIN = {"steps": 3000, "lr": 1e-2, "codebook_lr": 0.1, "w_rec": 3.0, "w_cons": 3.0, "batch_size": 256,
              "rollout_steps": 3}
 ROD_MODELS = {
