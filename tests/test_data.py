@@ -80,18 +80,12 @@ def test_policies(env):
         tv.collect(env, 2.5, 5)
 
 
-def test_interrupted_save_keeps_the_previous_file_and_no_temporary(tmp_path, monkeypatch):
-    import os
+def test_interrupted_save_keeps_the_previous_file_and_no_temporary(tmp_path, monkeypatch, usual_mode, ctrl_c):
     data = tv.collect(tv.make_env("moving_block"), 3, 2, seed=0)
     data.save(tmp_path / "d.npz")
-    umask = os.umask(0)
-    os.umask(umask)
-    assert (tmp_path / "d.npz").stat().st_mode & 0o777 == 0o666 & ~umask
+    assert (tmp_path / "d.npz").stat().st_mode & 0o777 == usual_mode
     before = (tmp_path / "d.npz").read_bytes()
-
-    def interrupted(*args, **kwargs):
-        raise KeyboardInterrupt
-    monkeypatch.setattr(np, "savez_compressed", interrupted)
+    monkeypatch.setattr(np, "savez_compressed", ctrl_c)
     with pytest.raises(KeyboardInterrupt):
         tv.collect(tv.make_env("moving_block"), 4, 2, seed=1).save(tmp_path / "d.npz")
     assert [p.name for p in tmp_path.iterdir()] == ["d.npz"] and (tmp_path / "d.npz").read_bytes() == before

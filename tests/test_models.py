@@ -196,18 +196,12 @@ def test_load_refuses_damaged_weights(tmp_path, trained):
         load_model(tmp_path / "flipped.pt")
 
 
-def test_save_leaves_no_temporary_file_and_usual_permissions(tmp_path, trained, monkeypatch):
-    import os
+def test_save_leaves_no_temporary_file_and_usual_permissions(tmp_path, trained, monkeypatch, usual_mode, ctrl_c):
     trained["ae"].save(tmp_path / "m.pt")
     assert [p.name for p in tmp_path.iterdir()] == ["m.pt"]
-    umask = os.umask(0)
-    os.umask(umask)
-    assert (tmp_path / "m.pt").stat().st_mode & 0o777 == 0o666 & ~umask
+    assert (tmp_path / "m.pt").stat().st_mode & 0o777 == usual_mode
     before = (tmp_path / "m.pt").read_bytes()
-
-    def interrupted(*args, **kwargs):
-        raise KeyboardInterrupt
-    monkeypatch.setattr(torch, "save", interrupted)
+    monkeypatch.setattr(torch, "save", ctrl_c)
     with pytest.raises(KeyboardInterrupt):
         trained["ae"].save(tmp_path / "m.pt")
     assert [p.name for p in tmp_path.iterdir()] == ["m.pt"] and (tmp_path / "m.pt").read_bytes() == before
