@@ -1,9 +1,10 @@
 """The worlds. `make_env(name)` builds one by name."""
 from .base import Env
+from .cartpole import TactileCartpole
 from .moving_block import MovingBlock
 from .rod import RodGrasp
 
-WORLDS = {"moving_block": MovingBlock, "rod": RodGrasp}
+WORLDS = {"moving_block": MovingBlock, "rod": RodGrasp, "cartpole": TactileCartpole}
 
 
 def make_env(name: str, **options) -> Env:
@@ -13,4 +14,4 @@ def make_env(name: str, **options) -> Env:
     return WORLDS[name](**options)
 
 
-__all__ = ["Env", "MovingBlock", "RodGrasp", "WORLDS", "make_env"]
+__all__ = ["Env", "MovingBlock", "RodGrasp", "TactileCartpole", "WORLDS", "make_env"]
