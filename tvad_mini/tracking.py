@@ -28,19 +28,22 @@ class LatentTracker:
     observation (up to update_steps Adam steps at update_lr, stopping once converged by
     update_tol, see models.search.refine) and returns, per trajectory, the
     candidate whose rolled-back trajectory has the lowest summed BCE against every
-    observation seen. For AE/E2C the latent is simply the encoder's (K = 1).
+    observation seen, or only the latest `window` ones (for a world that also moves by
+    itself, unknown to the dynamics). For AE/E2C the latent is simply the encoder's (K = 1).
     `candidates` (B, K, n_z) is the current set, `losses` (B, K) their scores.
     """
 
     def __init__(self, model: LatentModel, n_candidates: int = TRACKER_SEARCH.n_candidates, seed: int = 0,
                  search: SearchConfig = TRACKER_SEARCH, process_noise: float = 0.05, update_steps: int = 10,
-                 update_lr: float = 0.1, update_tol: float = 0.01):
+                 update_lr: float = 0.1, update_tol: float = 0.01, window: int | None = None):
         self.model = model
         self.search = search.replace(n_candidates=n_candidates, seed=seed)
         check_real("process_noise", process_noise, minimum=0.0)
         check_count("update_steps", update_steps, minimum=0)
         check_real("update_lr", update_lr, minimum=0.0, strict=True)
         check_real("update_tol", update_tol, minimum=0.0)
+        check_count("window", window, optional=True)
+        self.window = window
         self.process_noise, self.update_steps = float(process_noise), int(update_steps)
         self.update_lr, self.update_tol = float(update_lr), float(update_tol)
         self.gen = torch.Generator().manual_seed(self.search.seed + 1)
@@ -68,6 +71,9 @@ class LatentTracker:
                              f"got {len(action)} and {len(obs)}")
         self.observations.append(obs)
         self.actions.append(action)
+        if self.window is not None:
+            self.observations = self.observations[-self.window:]
+            self.actions = self.actions[len(self.actions) - (self.window - 1):]
         if not self.model.decoder_only:
             return self.encode(obs)
         decoder = self.model.decoder
