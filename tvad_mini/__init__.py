@@ -10,7 +10,7 @@ from .version import __version__
 
 # public name -> the module that defines it
 _EXPORTS = {
-    "ClosedLoopResult": "trials", "closed_loop": "trials",
+    "ClosedLoopResult": "trials", "closed_loop": "trials", "CartpoleResult": "trials", "cartpole_trials": "trials",
     "LQR": "control", "MPC": "control", "latent_lqr": "control",
     "Trajectories": "data", "collect": "data",
     "make_env": "envs",

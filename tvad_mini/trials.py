@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .aliasing import aliased_mask
+from .arrays import as_array
 from .control import LQR
 from .envs import make_env
 from .settings import check_count
@@ -101,3 +102,111 @@ def rod_lqr_trials(model, sensor: str, diameter: float, n_trials: int = 50, step
     final, goal = result.trajectory["obs"][:, -1], env.observe(goals)
     return {"pose": result.errors, "imprint": ((final - goal) ** 2).reshape(len(goal), -1).mean(axis=1),
             "result": result, "env": env}
+
+
+@dataclass(frozen=True)
+class CartpoleResult:
+    """n cartpole trials of at most T steps.
+
+    steps (n,) steps survived; reasons: per trial why it ended ("slip", "drop") or None if it
+    reached T; angles (n, T) |pole angle| (rad) at the end of each step survived, NaN after;
+    poses (n, T, 3) the relative pose the sensors saw at each step (after the perturbation),
+    carts (n, T) the cart's position then (mm) and tilts (n, T) the pole's signed angle then
+    (rad), NaN after the end.
+    """
+
+    steps: np.ndarray
+    reasons: list
+    angles: np.ndarray
+    poses: np.ndarray
+    carts: np.ndarray
+    tilts: np.ndarray
+
+    @property
+    def mean_angles(self) -> np.ndarray:
+        """Per trial, the mean |pole angle| over the steps it survived (NaN if none), (n,) rad."""
+        survived = np.isfinite(self.angles)
+        return np.where(survived.any(1), np.nansum(self.angles, 1) / np.maximum(survived.sum(1), 1), np.nan)
+
+    def alive(self, t: int) -> float:
+        """Fraction of the trials that survived t steps or more."""
+        return float(np.mean(self.steps >= t))
+
+
+class CartpolePolicy:
+    """The low level under test, batched over n trials: poses (n, 3) and imprints (n, *obs)
+    -> regrasp actions (n, 3). `controller` is a model (the tracker's latent, goal latent from
+    the goal imprint, latent LQR with R = r I), "oracle" (u = goal - s, with Gaussian noise of
+    std `pose_noise` (3,) on s if given) or "none" (u = 0)."""
+
+    REFERENCES = ("oracle", "none")
+
+    def __init__(self, env, controller, n: int, seed: int, r: float = 0.1, pose_noise=None,
+                 window: int = 1, n_candidates: int = TRACKER_SEARCH.n_candidates):
+        if isinstance(controller, str) and controller not in self.REFERENCES:
+            raise ValueError(f"controller must be a model or one of {self.REFERENCES}, got {controller!r}")
+        if pose_noise is not None and controller != "oracle":
+            raise ValueError("pose_noise is for the oracle controller only")
+        self.env, self.controller = env, controller
+        self.noise = None if pose_noise is None else as_array(pose_noise, "pose_noise", (3,))
+        if self.noise is not None and np.any(self.noise < 0):
+            raise ValueError(f"pose_noise must be >= 0 (a std per pose coordinate), got {self.noise}")
+        self.rng = np.random.default_rng(seed)
+        self.goal = np.repeat(env.goal_state[None], n, axis=0)
+        if not isinstance(controller, str):
+            self.lqr = LQR(controller, r=r)
+            goal_obs = env.observe(env.goal_state[None])
+            self.z_goal = LatentTracker(controller, n_candidates, seed=seed).reset(goal_obs).repeat(n, 1)
+            self.tracker = LatentTracker(controller, n_candidates, seed=seed + 1, window=window)
+            self.z = None
+
+    def __call__(self, poses: np.ndarray, obs: np.ndarray, last_regrasp: np.ndarray | None) -> np.ndarray:
+        if self.controller == "none":
+            return np.zeros_like(poses)
+        if self.controller == "oracle":
+            noise = 0.0 if self.noise is None else self.rng.normal(0.0, self.noise, poses.shape)
+            return self.goal - (poses + noise)
+        self.z = self.tracker.reset(obs) if last_regrasp is None else self.tracker.update(last_regrasp, obs)
+        return self.lqr.act(self.z, self.z_goal)
+
+
+def cartpole_trials(env, controller, n_trials: int = 20, max_steps: int = 200, seed: int = 0,
+                    **policy) -> CartpoleResult:
+    """Table 3's protocol: n_trials cartpole trials (one physics space each, perturbations
+    seeded by (seed, trial)) of at most max_steps steps, the low level `controller` (a model,
+    "oracle" or "none"; see CartpolePolicy, which takes the other keyword options) batched over
+    the trials. A step survived is one after whose high-level turn the trial has not failed."""
+    check_count("n_trials", n_trials)
+    check_count("max_steps", max_steps)
+    check_count("seed", seed, minimum=0)
+    if not hasattr(env, "trial"):
+        raise ValueError(f"env must be the cartpole world (make_env('cartpole')), got {env!r}")
+    seeds = np.random.SeedSequence(seed).spawn(n_trials + 1)
+    policy = CartpolePolicy(env, controller, n_trials, seed=int(seeds[-1].generate_state(1)[0] >> 1), **policy)
+    trials = [env.trial(np.random.default_rng(s)) for s in seeds[:-1]]
+    steps, reasons = np.zeros(n_trials, int), [None] * n_trials
+    angles, carts, tilts = (np.full((n_trials, max_steps), np.nan) for _ in range(3))
+    poses = np.full((n_trials, max_steps, 3), np.nan)
+    alive, regrasp = np.ones(n_trials, bool), None
+
+    def end(i: int, why) -> bool:
+        if why is not None:
+            alive[i], reasons[i] = False, why
+        return why is None
+
+    for t in range(max_steps):
+        for i in np.flatnonzero(alive):
+            trials[i].perturb()
+            poses[i, t], carts[i, t], tilts[i, t] = trials[i].pose, trials[i].cart_position, trials[i].pole_angle
+            end(i, trials[i].failure())
+        if not alive.any():
+            break
+        seen = np.clip([trial.pose for trial in trials], env.state_low, env.state_high)
+        targets = env.step(seen, policy(seen, env.observe(seen), regrasp))
+        regrasp = np.where(alive[:, None], targets - seen, 0.0)
+        for i in np.flatnonzero(alive):
+            trials[i].regrasp(targets[i])
+            trials[i].turn()
+            if end(i, trials[i].failure()):
+                steps[i], angles[i, t] = t + 1, abs(trials[i].pole_angle)
+    return CartpoleResult(steps, reasons, angles, poses, carts, tilts)
