@@ -70,6 +70,21 @@ def test_tracker_shapes_batching_and_seed(ad, data):
         tracker.update(np.zeros((2, 2)), obs[:2, 1])
 
 
+def test_tracker_window_scores_the_latest_observations_only(ad, data):
+    obs, actions = data.obs[:2], data.actions[:2]
+    tracker = LatentTracker(ad, n_candidates=8, seed=1, window=2)
+    tracker.reset(obs[:, 0])
+    for t in range(3):
+        tracker.update(actions[:, t], obs[:, t + 1])
+        assert len(tracker.observations) == min(t + 2, 2) and len(tracker.actions) == len(tracker.observations) - 1
+    assert torch.equal(tracker.observations[-1], torch.as_tensor(obs[:, 3]))
+    latest = tracker.window_losses(tracker.candidates)          # the window's two observations
+    whole = LatentTracker(ad, n_candidates=8, seed=1)
+    whole.reset(obs[:, 2])
+    whole.update(actions[:, 2], obs[:, 3])
+    assert torch.allclose(latest, whole.window_losses(tracker.candidates))
+
+
 def test_tracker_for_encoder_models_encodes(env, data):
     model = make_model("e2c", env, hidden=16)
     train(model, data, progress=False, steps=2)
@@ -110,7 +125,7 @@ def test_initial_candidates_spread_over_matching_entries(ad):
 @pytest.mark.parametrize("arguments, name", [
     ({"n_candidates": 0}, "n_candidates"), ({"n_candidates": -4}, "n_candidates"), ({"n_candidates": 2.5}, "n_candidates"),
     ({"update_steps": -1}, "update_steps"), ({"process_noise": float("nan")}, "process_noise"),
-    ({"update_lr": 0.0}, "update_lr"), ({"seed": -1}, "seed"),
+    ({"update_lr": 0.0}, "update_lr"), ({"seed": -1}, "seed"), ({"window": 0}, "window"), ({"window": 1.5}, "window"),
 ])
 def test_tracker_refuses_bad_arguments(ad, arguments, name):
     with pytest.raises(ValueError, match=name):
