@@ -36,9 +36,9 @@ def test_jobs_only_where_a_task_runs_models_in_parallel():
 
 def test_unknown_task():
     with pytest.raises(ValueError, match="unknown task"):
-        run("cartpole", quick=True, out=None, json_path=None)
+        run("pendulum", quick=True, out=None, json_path=None)
     with pytest.raises(SystemExit):
-        main(["reproduce", "cartpole"])
+        main(["reproduce", "pendulum"])
 
 
 def test_quick_run_writes_table_json_and_figures(tmp_path, capsys):
@@ -107,3 +107,37 @@ def test_quick_rod_run(tmp_path, capsys):
             run = numbers["per_seed"][sensor][kind]["0"]
             assert stats["median"] == run == stats["min"] == stats["max"]         # one seed: its own numbers
             assert all(run[f"pose_{d}_mean"] >= 0 for d in (20, 15, 30)) and run["pred_10"] > 0
+
+
+def fake_cartpole_results(seeds=(0, 1, 2)):
+    row = {"steps_mean": 150.0, "steps_std": 20.0, "angle": 0.05, "slip": 3, "drop": 0, "cap": 17}
+    stats = {"median": row, "min": {**row, "steps_mean": 100.0}, "max": {**row, "steps_mean": 200.0}}
+    return {"rows": {"gelslim": {"vad": stats, "none": stats}}, "seeds": list(seeds), "noise": (2.0, 5.0, 0.1),
+            "protocol": {"n_trials": 20, "max_steps": 200, "seed": 0}}
+
+
+def test_table3_layout():
+    from tvad_mini.tables import table3
+    text = table3(fake_cartpole_results())
+    assert "## Table 3, gelslim" in text and "at most 200 steps" in text
+    # ours, the paper's in brackets, the range over the seeds, how the trials ended
+    assert "| VAD (ours) | 150.00 (73.06) | 20.00 (23.25) | 0.0500 (0.09267) | 100.00 to 200.00 | 3 / 0 / 17 |" in text
+    assert "| no correction | 150.00 | 20.00 | 0.0500 | 100.00 to 200.00 | 3 / 0 / 17 |" in text
+    single = table3(fake_cartpole_results(seeds=(0,)))
+    assert "| VAD (ours) | 150.00 (73.06) | 20.00 (23.25) | 0.0500 (0.09267) | 3 / 0 / 17 |" in single
+
+
+def test_quick_cartpole_run(tmp_path, capsys):
+    """End to end with the seed-0 rod models (cached by the quick rod run above, else trained)."""
+    assert main(["reproduce", "cartpole", "--quick", "--no-progress", "--json", str(tmp_path / "t3.json")]) == 0
+    printed = capsys.readouterr().out
+    assert "Table 3, bubbles" in printed and "Table 3, gelslim" in printed
+    numbers = json.loads((tmp_path / "t3.json").read_text())
+    assert numbers["seeds"] == [0] and numbers["protocol"]["max_steps"] == 50
+    for sensor in ("bubbles", "gelslim"):
+        rows = numbers["rows"][sensor]
+        assert set(rows) == {"ae", "e2c", "ad", "vad", "oracle", "none", "noisy oracle"}
+        assert rows["oracle"]["median"]["steps_mean"] == 50 and rows["oracle"]["median"]["cap"] == 5
+        for stats in rows.values():
+            row = stats["median"]
+            assert 0 <= row["steps_mean"] <= 50 and row["slip"] + row["drop"] + row["cap"] == 5

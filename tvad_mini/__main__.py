@@ -48,7 +48,8 @@ def reproduce(args) -> int:
 
 
 TASKS = {"moving-block": "Table 1 with LQR and MPC rows", "latent-analysis": "Fig. B.4, Tables 4 and 5",
-         "rod": "Tables 2 and 6, rod grasping with both sensors"}
+         "rod": "Tables 2 and 6, rod grasping with both sensors",
+         "cartpole": "Table 3, the tactile cartpole with both sensors"}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -65,12 +66,12 @@ def build_parser() -> argparse.ArgumentParser:
     fig.set_defaults(run=figures)
     rep = commands.add_parser("reproduce", help="measure the paper's tables on our simulations")
     rep.add_argument("task", choices=list(TASKS), help="; ".join(f"{k}: {v}" for k, v in TASKS.items()))
-    rep.add_argument("--quick", action="store_true", help="a smoke run: moving-block and latent-analysis train for a quarter of the steps (not the reference numbers); rod uses training seed 0 only")
+    rep.add_argument("--quick", action="store_true", help="a smoke run: moving-block and latent-analysis train for a quarter of the steps (not the reference numbers); rod uses training seed 0 only; cartpole training seed 0 and 5 trials of at most 50 steps")
     rep.add_argument("--out", default=None, help="folder for the figures")
     rep.add_argument("--json", default=None, help="file for the numbers as JSON")
     rep.add_argument("--no-progress", action="store_true", help="no progress bars")
     rep.add_argument("--jobs", type=int, default=1,
-                     help="rod: train and measure this many models at once, one process and torch thread each "
+                     help="rod, cartpole: train and measure this many models at once, one process and torch thread each "
                           "(2 on 2 cores halves the time; the numbers are the same)")
     rep.set_defaults(run=reproduce)
     return parser

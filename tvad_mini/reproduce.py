@@ -22,7 +22,8 @@ from .recipes import pretrained, recipe, recipe_data, recipe_env
 from .settings import check_count
 from .tables import NAMES
 from .training import TrainConfig, train
-from .trials import closed_loop, control_trials, rod_lqr_trials
+from .envs import make_env
+from .trials import cartpole_trials, closed_loop, control_trials, rod_lqr_trials
 
 KINDS = ("ae", "e2c", "ad", "vad")
 CONTROL = {"steps": 10, "r": 0.1, "mpc_horizon": 10, "seed": 0}
@@ -184,6 +185,33 @@ def rod_job(sensor: str, kind: str, seed: int, progress: bool = False) -> dict:
     return rod_model(model, sensor, test[:ROD_TEST_TRAJECTORIES])
 
 
+def run_jobs(job, todo: list, jobs: int, desc: str, progress: bool) -> list:
+    """[job(*args) for args in todo], here (with `progress` passed on) or in `jobs` worker
+    processes (spawned: one torch thread each), with a progress bar over the jobs."""
+    bar = {"desc": desc, "total": len(todo), "disable": not progress}
+    if jobs == 1:
+        return [job(*args, progress=progress) for args in tqdm(todo, **bar)]
+    with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+        return list(tqdm(pool.map(job, *zip(*todo)), **bar))
+
+
+def by_seed(todo: list, rows: list) -> dict:
+    """Rows of jobs (sensor, method, seed, ...) as {sensor: {method: {seed: row}}}."""
+    out = {}
+    for (sensor, method, seed, *_), row in zip(todo, rows):
+        out.setdefault(sensor, {}).setdefault(method, {})[seed] = row
+    return out
+
+
+def over_seeds(runs: dict) -> dict:
+    """{seed: row} -> {"median", "min", "max": {key: statistic over the seeds}} of the rows'
+    public numbers (keys not starting with "_")."""
+    first = next(iter(runs.values()))
+    values = {key: np.array([run[key] for run in runs.values()], dtype=float) for key in first if not key.startswith("_")}
+    return {stat: {key: float(f(v)) for key, v in values.items()}
+            for stat, f in (("median", np.median), ("min", np.min), ("max", np.max))}
+
+
 def rod(quick: bool = False, progress: bool = True, jobs: int = 1) -> dict:
     """Tables 2 and 6 for both sensors: the four models trained on the 20 mm rod with seeds
     0, 1, 2 (seed 0 with `quick`), evaluated on rods of 20, 15 and 30 mm. Every number per
@@ -194,24 +222,57 @@ def rod(quick: bool = False, progress: bool = True, jobs: int = 1) -> dict:
     start = time.perf_counter()
     seeds = ROD_SEEDS[:1] if quick else ROD_SEEDS
     todo = [(sensor, kind, seed) for seed in seeds for sensor in SENSORS for kind in KINDS]   # seed 0 first
-    bar = {"desc": "Tables 2 and 6", "total": len(todo), "disable": not progress}
-    if jobs == 1:
-        rows = [rod_job(*job, progress=progress) for job in tqdm(todo, **bar)]
-    else:
-        with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
-            rows = list(tqdm(pool.map(rod_job, *zip(*todo)), **bar))
-    per_seed, summary = {}, {}
-    for (sensor, kind, seed), row in zip(todo, rows):
-        per_seed.setdefault(sensor, {}).setdefault(kind, {})[seed] = row
-    for sensor in SENSORS:
-        for kind, runs in per_seed[sensor].items():
-            values = {key: np.array([run[key] for run in runs.values()]) for key in next(iter(runs.values()))}
-            summary.setdefault(sensor, {})[kind] = {
-                stat: {key: float(f(v)) for key, v in values.items()}
-                for stat, f in (("median", np.median), ("min", np.min), ("max", np.max))}
+    per_seed = by_seed(todo, run_jobs(rod_job, todo, jobs, "Tables 2 and 6", progress))
+    summary = {sensor: {kind: over_seeds(runs) for kind, runs in rows.items()} for sensor, rows in per_seed.items()}
     return {"task": "rod", "quick": quick, "seeds": list(seeds), "control": ROD_CONTROL,
             "diameters": list(ROD_DIAMETERS), "per_seed": per_seed, "rows": summary,
             "seconds": time.perf_counter() - start}
+
+
+CARTPOLE = {"n_trials": 20, "max_steps": 200, "seed": 0}     # Table 3: 20 trials (paper), capped at 200 steps
+CARTPOLE_QUICK = {"n_trials": 5, "max_steps": 50, "seed": 0}
+CARTPOLE_NOISE = (2.0, 5.0, 0.1)            # mm, mm, rad: the noisy oracle's pose error (std)
+CARTPOLE_REFERENCES = {"oracle": {"controller": "oracle"}, "none": {"controller": "none"},
+                       "noisy oracle": {"controller": "oracle", "pose_noise": CARTPOLE_NOISE}}
+
+
+def cartpole_row(result) -> dict:
+    """Table 3's numbers from a CartpoleResult: steps survived (mean, std), the mean over
+    trials of each trial's mean |pole angle| (rad), and how the trials ended."""
+    ended = [reason or "cap" for reason in result.reasons]
+    return {"steps_mean": float(result.steps.mean()), "steps_std": float(result.steps.std()),
+            "angle": float(np.nanmean(result.mean_angles)) if np.isfinite(result.mean_angles).any() else float("nan"),
+            **{why: ended.count(why) for why in ("slip", "drop", "cap")}, "_result": result}
+
+
+def cartpole_job(sensor: str, method: str, seed, protocol: dict, progress: bool = False) -> dict:
+    """One row of Table 3: `method` (a model kind, with its training `seed`, or a reference)
+    as the cartpole's low level under `protocol` (cartpole_trials' keyword arguments)."""
+    env = make_env("cartpole", sensor=sensor)
+    options = CARTPOLE_REFERENCES.get(method) or {"controller": pretrained(f"rod_{sensor}", method, seed=seed,
+                                                                           progress=progress)}
+    return cartpole_row(cartpole_trials(env, **options, **protocol))
+
+
+def cartpole(quick: bool = False, progress: bool = True, jobs: int = 1, protocol: dict | None = None,
+             seeds=None) -> dict:
+    """Table 3 for both sensors: the tactile cartpole with the rod world's four models (training
+    seeds 0, 1, 2; seed 0 with `quick`) as the low level, and the references: the true pose
+    ("oracle"), the true pose with Gaussian noise of std CARTPOLE_NOISE ("noisy oracle"), no
+    correction ("none"). `quick`: 5 trials of at most 50 steps instead of 20 of at most 200.
+    `protocol` (cartpole_trials' n_trials, max_steps, seed) and `seeds` replace these choices.
+    Every row per seed, and per method its median over the seeds and their range; `jobs` > 1
+    runs that many rows at once in worker processes (the numbers are the same)."""
+    check_count("jobs", jobs)
+    start = time.perf_counter()
+    protocol = protocol or (CARTPOLE_QUICK if quick else CARTPOLE)
+    seeds = tuple(seeds) if seeds is not None else ROD_SEEDS[:1] if quick else ROD_SEEDS
+    todo = [(sensor, method, seed, protocol) for seed in seeds for sensor in SENSORS for method in KINDS]
+    todo += [(sensor, method, None, protocol) for sensor in SENSORS for method in CARTPOLE_REFERENCES]
+    per_seed = by_seed(todo, run_jobs(cartpole_job, todo, jobs, "Table 3", progress))
+    summary = {sensor: {method: over_seeds(runs) for method, runs in rows.items()} for sensor, rows in per_seed.items()}
+    return {"task": "cartpole", "quick": quick, "seeds": list(seeds), "protocol": protocol, "noise": CARTPOLE_NOISE,
+            "per_seed": per_seed, "rows": summary, "seconds": time.perf_counter() - start}
 
 
 def public(value):
@@ -225,7 +286,8 @@ def public(value):
 
 TASKS = {"moving-block": (moving_block, tables.table1, moving_block_figures),
          "latent-analysis": (latent_analysis, tables.latent_tables, latent_figures),
-         "rod": (rod, tables.rod_tables, None)}     # lesson 06 draws the rod world
+         "rod": (rod, tables.rod_tables, None),     # lesson 06 draws the rod world
+         "cartpole": (cartpole, tables.table3, None)}   # lesson 07 draws the cartpole
 PARALLEL = [task for task, (measure, _, _) in TASKS.items() if "jobs" in inspect.signature(measure).parameters]
 
 

@@ -199,3 +199,33 @@ def rod_tables(results: dict) -> str:
                                       **{h: r["median"][f"pred_{h}"] for h in (1, 5, 10)}}
                                for kind, r in rows.items()})]
     return "\n\n".join(parts)
+
+
+# The paper's Table 3 (tactile cartpole, real robot, 20 trials): steps survived (mean, std), rod angle error [rad].
+PAPER_TABLE3 = {"ae": (11.84, 7.42, 0.2949), "e2c": (8.12, 3.17, 0.2682), "ad": (11.73, 7.95, 0.2057),
+                "vad": (73.06, 23.25, 0.09267)}
+REFERENCE_NAMES = {"oracle": "oracle (true pose)", "noisy oracle": "oracle, noisy pose", "none": "no correction"}
+
+
+def table3(results: dict) -> str:
+    """`reproduce cartpole`: Table 3 for each sensor, the paper's numbers in brackets: per
+    method the median over the training seeds, and the range of the mean steps over them."""
+    protocol = results["protocol"]
+    parts = [f"Ours (paper). {protocol['n_trials']} trials (paper: 20) of at most {protocol['max_steps']} steps; "
+             f"low level: the rod world's models with latent LQR (training seeds {results['seeds']}; medians over them), "
+             f"or a reference; the noisy oracle sees the pose with Gaussian noise of std {results['noise']} (mm, mm, rad)."]
+    spread = len(results["seeds"]) > 1
+    for sensor, rows in results["rows"].items():
+        head = ["Method", "Steps Mean", "Std", "Rod angle error [rad]"]
+        head += ["Steps Mean, min to max over seeds"] * spread + ["ended: slip / drop / cap"]
+        lines = [f"## Table 3, {sensor}", "| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
+        for method, stats in rows.items():
+            row, paper = stats["median"], PAPER_TABLE3.get(method, (None, None, None))
+            ours = (f"{row['steps_mean']:.2f}", f"{row['steps_std']:.2f}", f"{row['angle']:.4f}")
+            cells = [NAMES.get(method) or REFERENCE_NAMES[method]]
+            cells += [beside(value, reference) for value, reference in zip(ours, paper)]
+            cells += [f"{stats['min']['steps_mean']:.2f} to {stats['max']['steps_mean']:.2f}"] * spread
+            cells += [" / ".join(f"{row[why]:g}" for why in ("slip", "drop", "cap"))]
+            lines.append("| " + " | ".join(cells) + " |")
+        parts.append("\n".join(lines))
+    return "\n\n".join(parts)
