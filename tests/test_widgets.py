@@ -106,3 +106,27 @@ def test_rod_control_explorer_callbacks(capsys):
     box.children[1].children[1].value = 30.0                         # another rod
     assert "final pose error" in capsys.readouterr().out
     plt.close("all")
+
+
+def test_cartpole_trial_explorer_follows_the_slider_and_the_method(capsys):
+    env = tv.make_env("cartpole")
+    results = {"none": tv.cartpole_trials(env, "none", n_trials=1, max_steps=40, seed=0),
+               "oracle": tv.cartpole_trials(env, "oracle", n_trials=1, max_steps=12, seed=0)}
+    box = widgets.cartpole_trial_explorer(env, results)
+    method, step = box.children[:2]
+    assert step.max == results["none"].steps[0] - 1
+    step.value = 3
+    assert f"pole angle {results['none'].tilts[0, 3]:+.3f} rad" in capsys.readouterr().out
+    method.value = "oracle"
+    assert step.max == 11 and "relative pose seen" in capsys.readouterr().out
+    plt.close("all")
+
+
+def test_survival_curves_are_the_fraction_alive():
+    env = tv.make_env("cartpole")
+    result = tv.cartpole_trials(env, "none", n_trials=4, max_steps=30, seed=2)
+    ax = viz.plot_survival({"none": result})
+    x, y = ax.lines[0].get_data()
+    assert y[0] == 1.0 and y[-1] == np.mean(result.steps >= 30)
+    assert "mean" in ax.get_legend().get_texts()[0].get_text()
+    plt.close("all")

@@ -8,6 +8,7 @@ import numpy as np
 import pymunk.matplotlib_util
 from matplotlib.patches import Polygon, Rectangle
 
+from .envs.cartpole import TactileCartpole
 from .envs.moving_block import MovingBlock
 from .envs.rod import RodGrasp
 
@@ -190,6 +191,15 @@ def pad_outline(env: RodGrasp, state) -> np.ndarray:
     return np.array([gripper.local_to_world(v) for v in next(iter(gripper.shapes)).get_vertices()])
 
 
+def draw_space(space, ax) -> None:
+    """Draw a pymunk Space with pymunk's own DrawOptions (pymunk 7.4 marks it deprecated; it
+    works, and pymunk is pinned)."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", "matplotlib_util.DrawOptions is deprecated", DeprecationWarning)
+        options = pymunk.matplotlib_util.DrawOptions(ax)
+    space.debug_draw(options)
+
+
 def draw_rod_scene(env: RodGrasp, state, ax=None, title: str | None = None, path=None, others=()):
     """The pymunk scene at `state` (x, y, theta) drawn by pymunk's own DrawOptions: the rod
     (static capsule) and the gripper's pads (kinematic), in the rod frame (mm); `path`
@@ -198,10 +208,7 @@ def draw_rod_scene(env: RodGrasp, state, ax=None, title: str | None = None, path
     first and the last."""
     ax = _axes(ax)
     space, gripper, _ = env.scene(state)
-    with warnings.catch_warnings():     # pymunk 7.4 marks DrawOptions deprecated; it works, and is pinned
-        warnings.filterwarnings("ignore", "matplotlib_util.DrawOptions is deprecated", DeprecationWarning)
-        options = pymunk.matplotlib_util.DrawOptions(ax)
-    space.debug_draw(options)
+    draw_space(space, ax)
     others = np.asarray(others, dtype=float).reshape(-1, 3)
     if len(others):
         ax.plot(others[:, 0], others[:, 1], ".", c="k", ms=2, label="same imprint")
@@ -236,4 +243,54 @@ def plot_rod_trial(env: RodGrasp, trajectory: dict, trial: int = 0, ax=None, tit
     ax.add_patch(Polygon(pad_outline(env, env.goal_state), fill=False, ls="--", ec="tab:green", lw=1.2,
                          label="goal pose"))
     ax.legend(fontsize=7, loc="lower right")
+    return ax
+
+
+def draw_cartpole(env: TactileCartpole, cart: float = 0.0, tilt: float = 0.0, state=None, ax=None, title=None):
+    """The cartpole's pymunk scene (world frame, mm): the cart on its rail at `cart` mm, the
+    pole tilted by `tilt` rad, the gripper's pads at the relative pose `state` (default the goal)."""
+    ax = _axes(ax)
+    trial = env.trial(0)
+    trial.place(cart, tilt, env.goal_state if state is None else state)
+    draw_space(trial.space, ax)
+    ax.set(xlim=(cart - 110, cart + 110), ylim=(-10, 190), aspect="equal", xlabel="x [mm]", ylabel="height [mm]",
+           title=title if title is not None else f"cart {cart:.1f} mm, pole {tilt:+.3f} rad")
+    return ax
+
+
+def plot_cartpole_frame(env: TactileCartpole, result, trial: int, t: int):
+    """Step t of one trial of a CartpoleResult: the scene after the perturbation, both
+    imprints, and the pole angle and pose over the whole trial with step t marked."""
+    fig, axes = plt.subplots(1, 4, figsize=(14, 3.4), width_ratios=(1.2, 0.8, 0.8, 1.6))
+    pose = result.poses[trial, t]
+    draw_cartpole(env, result.carts[trial, t], result.tilts[trial, t], np.clip(pose, env.state_low, env.state_high),
+                  ax=axes[0], title=f"step {t + 1}: after the perturbation")
+    draw_imprints(env.observe(np.clip(pose, env.state_low, env.state_high)[None])[0], axes=axes[1:3])
+    ax = axes[3]
+    steps = np.arange(1, result.poses.shape[1] + 1)
+    ax.plot(steps, result.tilts[trial], label="pole angle after the perturbation [rad]")
+    ax.plot(steps, result.angles[trial], label="|pole angle| after the step [rad]")
+    twin = ax.twinx()
+    twin.plot(steps, result.poses[trial, :, 1] - env.goal_state[1], c="tab:green", lw=0.8, label="y - goal y [mm]")
+    twin.set_ylabel("y - goal y [mm]", color="tab:green")
+    ax.axvline(t + 1, c="k", lw=0.8)
+    ended = result.reasons[trial] or "reached the cap"
+    ax.set(xlabel="step", title=f"trial {trial}: {result.steps[trial]} steps survived ({ended})",
+           xlim=(0, result.steps[trial] + 2))
+    ax.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    return fig
+
+
+def plot_survival(results: dict, ax=None, title: str = ""):
+    """Survival curves: per method the fraction of trials alive against steps, its mean steps
+    in the legend. results: {name: CartpoleResult}."""
+    ax = _axes(ax)
+    widths = np.linspace(5, 1, len(results))          # thick first, so that curves that coincide stay visible
+    for (name, result), width in zip(results.items(), widths):
+        steps = np.arange(result.poses.shape[1] + 1)
+        ax.step(steps, [result.alive(t) for t in steps], where="post", lw=width,
+                label=f"{name} (mean {result.steps.mean():.1f})")
+    ax.set(xlabel="steps", ylabel="fraction of trials alive", ylim=(-0.03, 1.03), title=title)
+    ax.legend(fontsize=7)
     return ax

@@ -205,3 +205,27 @@ def rod_control_explorer(models: dict, start=(-12.0, 5.0, 0.6)) -> W.Widget:
         control.observe(lambda _: redraw_into(out, draw), "value")
     redraw_into(out, draw)
     return W.VBox([W.HBox([x, y, theta]), W.HBox([sensor, diameter]), out])
+
+
+def cartpole_trial_explorer(env, results: dict, trial: int = 0) -> W.Widget:
+    """A slider over the steps of one cartpole trial and a toggle between methods: the scene,
+    the imprints and the pole angle at each step. results: {method name: CartpoleResult}."""
+    method = W.ToggleButtons(options=list(results), description="low level")
+    t = W.IntSlider(0, min=0, max=max(int(results[method.value].steps[trial]) - 1, 0), description="step",
+                    continuous_update=False)
+    out = W.Output()
+
+    def draw():
+        result = results[method.value]
+        print(f"relative pose seen: {np.round(result.poses[trial, t.value], 2)} (goal {env.goal_state}); "
+              f"pole angle {result.tilts[trial, t.value]:+.3f} rad")
+        return viz.plot_cartpole_frame(env, result, trial, t.value)
+
+    def new_method(_):
+        t.max = max(int(results[method.value].steps[trial]) - 1, 0)
+        redraw_into(out, draw)
+
+    method.observe(new_method, "value")
+    t.observe(lambda _: redraw_into(out, draw), "value")
+    redraw_into(out, draw)
+    return W.VBox([method, t, out])
