@@ -12,13 +12,14 @@ from tvad_mini.tracking import LatentTracker
 from tvad_mini.training import TrainConfig
 
 WORLDS = {"moving_block": {}, "moving_block_full": {"window": "full"},
-          "rod_bubbles": {"sensor": "bubbles"}, "rod_gelslim": {"sensor": "gelslim"}}
+          "rod_bubbles": {"sensor": "bubbles"}, "rod_gelslim": {"sensor": "gelslim"},
+          "cartpole_gelslim": {"sensor": "gelslim"}}
 # tvad_mini flushes denormal floats to zero (tvad_mini.runtime), so no strategy draws subnormals.
 PROPERTY = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 
 
 def world(name):
-    return tv.make_env("rod" if name.startswith("rod") else "moving_block", **WORLDS[name])
+    return tv.make_env(name.split("_")[0] if name.startswith(("rod", "cartpole")) else "moving_block", **WORLDS[name])
 
 
 @pytest.fixture(scope="module", params=list(WORLDS))
@@ -86,7 +87,7 @@ def test_world_methods_refuse_bad_states_and_actions(case, data):
 def test_world_methods_refuse_states_outside_the_world(case, offset, axis, sign):
     env, _ = case
     states = valid_states(env, 1).astype(np.float64)
-    states[0, axis] = (env.state_high[axis] + offset) if sign > 0 else -offset - (20.0 if env.name == "rod" else 0.0)
+    states[0, axis] = (env.state_high[axis] + offset) if sign > 0 else -offset - (20.0 if env.name in ("rod", "cartpole") else 0.0)
     refused(env.observe, states, "states")
 
 
@@ -191,3 +192,17 @@ def test_corrupt_and_foreign_files_are_refused(tmp_path):
         tv.Trajectories.load(tmp_path / "foreign.npz")
     with pytest.raises(FileNotFoundError):
         tv.Trajectories.load(tmp_path / "missing.npz")
+
+
+@PROPERTY
+@given(count=st.one_of(st.integers(max_value=0), st.floats(allow_subnormal=False), st.sampled_from(["3", None, True])),
+       seed=st.one_of(st.integers(max_value=-1), st.floats(allow_subnormal=False), st.sampled_from(["0", None])),
+       state=st.one_of(junk(), st.lists(st.floats(allow_subnormal=False), max_size=5).filter(lambda v: len(v) != 3)))
+def test_cartpole_trials_refuse_bad_counts_seeds_poses_and_controllers(count, seed, state):
+    env = tv.make_env("cartpole")
+    refused(lambda v: tv.cartpole_trials(env, "none", n_trials=v), count, "n_trials")
+    refused(lambda v: tv.cartpole_trials(env, "none", n_trials=1, max_steps=v), count, "max_steps")
+    refused(env.trial, seed, "seed")
+    refused(lambda v: tv.cartpole_trials(env, "none", n_trials=1, max_steps=1, seed=v), seed, "seed")
+    refused(env.trial(0).regrasp, state, "state")
+    refused(lambda c: tv.cartpole_trials(env, c, n_trials=1, max_steps=1), "perfect", "controller")
