@@ -3,6 +3,7 @@ from pathlib import Path
 
 import nbformat
 import numpy as np
+import pymunk
 import pytest
 import torch
 from nbclient import NotebookClient
@@ -11,7 +12,7 @@ from torch.distributions import MultivariateNormal, kl_divergence
 import tvad_mini as tv
 from tvad_mini import aliasing, course
 from tvad_mini.course import (ps01_aliasing, ps02_vad_loss, ps03_inference_by_search, ps04_lqr_mpc,
-                              ps05_latent_analysis, ps06_rod)
+                              ps05_latent_analysis, ps06_rod, ps07_cartpole)
 from tvad_mini.__main__ import main
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -368,3 +369,43 @@ def test_ps06_along_axis_aliasing_rejects_comparing_a_pose_with_itself():
 
     with pytest.raises(course.CheckFailed, match="along_axis_aliased"):
         ps06_rod.check_along_axis_aliasing(with_itself)
+
+
+def test_ps07_relative_pose_rejects_world_offsets_and_unwrapped_angles():
+    def relative_pose(gripper, pole, frame=True, wrap=True):
+        x, y = pole.world_to_local(gripper.position) if frame else gripper.position - pole.position
+        theta = gripper.angle - pole.angle
+        return np.array([x, y, (theta + np.pi) % (2 * np.pi) - np.pi if wrap else theta])
+
+    assert ps07_cartpole.check_relative_pose(relative_pose) == 5
+    with pytest.raises(course.CheckFailed, match="pole's frame"):
+        ps07_cartpole.check_relative_pose(lambda g, p: relative_pose(g, p, frame=False))
+    with pytest.raises(course.CheckFailed, match="wrapped"):
+        ps07_cartpole.check_relative_pose(lambda g, p: relative_pose(g, p, wrap=False))
+
+
+def test_ps07_friction_grasp_rejects_a_spring_back_and_newtons():
+    def make_grasp(gripper, pole, bias=0.0, newton=1000.0):
+        slide = pymunk.PivotJoint(gripper, pole, gripper.position)
+        twist = pymunk.GearJoint(gripper, pole, pole.angle - gripper.angle, 1.0)
+        slide.max_force, twist.max_force = 5 * newton, 75 * newton
+        slide.max_bias = twist.max_bias = bias
+        return [twist, slide]                         # any order
+
+    assert ps07_cartpole.check_friction_grasp(make_grasp) == 3
+    with pytest.raises(course.CheckFailed, match="max_bias = 0"):        # the default max_bias pulls back
+        ps07_cartpole.check_friction_grasp(lambda g, p: make_grasp(g, p, bias=float("inf")))
+    with pytest.raises(course.CheckFailed, match="1000 kg mm"):          # limits in N, not the scene's units
+        ps07_cartpole.check_friction_grasp(lambda g, p: make_grasp(g, p, newton=1.0))
+    with pytest.raises(course.CheckFailed, match="pymunk constraints"):
+        ps07_cartpole.check_friction_grasp(lambda g, p: [5000.0, 75000.0])
+
+
+def test_ps07_survival_curve_rejects_an_off_by_one():
+    def curve(steps, max_steps, strict=False):
+        steps = np.asarray(steps)
+        return np.array([np.mean(steps > t if strict else steps >= t) for t in range(max_steps + 1)])
+
+    assert ps07_cartpole.check_survival_curve(curve) == 3
+    with pytest.raises(course.CheckFailed, match="every trial is alive"):
+        ps07_cartpole.check_survival_curve(lambda s, m: curve(s, m, strict=True))
