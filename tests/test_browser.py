@@ -1,0 +1,479 @@
+"""Every lesson in a real browser: JupyterLab runs it in headless Chromium (playwright), then
+the test checks that no cell failed, that every explorer renders as widgets (no "Loading
+widget...", no text fallback such as `IntSlider(value=...)`), that progress bars render as
+widgets, and that one interaction with each explorer redraws its figure.
+
+Needs Debian's `chromium` on PATH and the `playwright` package; never runs `playwright
+install`. Without them the tests skip, unless TVAD_BROWSER=required (the CI), where they
+fail. Select or deselect them with `-m browser` / `-m "not browser"`.
+
+The lessons run from copies in a temporary folder (JupyterLab's autosave writes outputs into
+the notebooks it runs). Models come from $TVAD_CACHE: the ones the recipes define are trained
+first where the cache lacks them, outside the lessons' deadlines, and the nbval runs of the
+notebooks that follow reuse them.
+"""
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import os
+import re
+import secrets
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.request
+from pathlib import Path
+
+import nbformat
+import pytest
+
+pytestmark = pytest.mark.browser
+
+REPO = Path(__file__).resolve().parent.parent
+LESSONS = sorted((REPO / "notebooks").glob("*.ipynb"))
+LESSON_DEADLINE_S = 300        # a lesson takes 10-60 s with cached models
+REDRAW_TIMEOUT_S = 90          # an explorer's redraw takes 0.1-5 s
+SERVER_START_S = 90
+CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update"]
+STDERR = "application/vnd.jupyter.stderr"
+# where lessons create explorers: `widgets.aliasing_explorer(env)` and the like
+EXPLORER_CALL = re.compile(r"(?<!def )\b\w+_explorer\s*\(")
+# an error rendered in an output area (a cell's, or an Output widget's inside an explorer)
+TRACEBACK = re.compile(r"Traceback \(most recent call last\)|^\s*[\w.]*(Error|Exception)\b", re.M)
+# the plain-text repr of a progress bar drawn as text (tqdm without its notebook widget)
+TQDM_TEXT = re.compile(r"\d+/\d+ \[\d+:\d+<|\d+(\.\d+)?(it/s|s/it)\]")
+
+
+def widget_class_names() -> list[str]:
+    """The names of ipywidgets' widget classes: their repr, `IntSlider(value=3)`, is what a
+    notebook shows where the widget does not render."""
+    import ipywidgets
+    return sorted(name for name, value in vars(ipywidgets).items()
+                  if isinstance(value, type) and issubclass(value, ipywidgets.DOMWidget))
+
+
+# `IntSlider(value=3)`, `VBox(children=(...))`, `Output()`; and a figure shown as text
+FALLBACK = re.compile(r"(?<![\w.])(?:%s)\((?:\)|[a-z_]+=)|<Figure size \d+x\d+ with" % "|".join(widget_class_names()))
+
+
+def unavailable(reason: str):
+    """Skip, or fail where the CI demands the browser test (TVAD_BROWSER=required)."""
+    if os.environ.get("TVAD_BROWSER", "").lower() == "required":
+        pytest.fail(f"{reason} (TVAD_BROWSER=required)", pytrace=False)
+    pytest.skip(reason)
+
+
+# --- the models ---------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def cached_models():
+    """Train the recipes' models (seed 0, what the lessons load) that $TVAD_CACHE lacks, so the
+    lessons only load them; with a fresh cache (the CI) this trains them once for the whole run."""
+    from tvad_mini.recipes import RECIPES, cache_path, pretrained
+    start, trained = time.perf_counter(), []
+    for task, recipe in RECIPES.items():
+        for kind in recipe["models"]:
+            if not cache_path(task, kind).exists():
+                pretrained(task, kind)
+                trained.append(f"{task}/{kind}")
+    if trained:
+        print(f"\n[browser] trained {len(trained)} uncached model(s) in {time.perf_counter() - start:.0f} s: "
+              + ", ".join(trained))
+
+
+# --- the browser --------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def browser():
+    """Headless Debian chromium, driven by playwright."""
+    executable = shutil.which("chromium")
+    if executable is None:
+        unavailable("no `chromium` on PATH (Debian: apt-get install chromium)")
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        unavailable("the playwright package is not installed (pip install -r environment.txt)")
+    with sync_playwright() as p:
+        chromium = p.chromium.launch(executable_path=executable, args=CHROMIUM_ARGS)
+        try:
+            yield chromium
+        finally:
+            chromium.close()
+
+
+# --- JupyterLab ---------------------------------------------------------------------------
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Lab:
+    """A JupyterLab server on 127.0.0.1 serving `root`, with its own settings, workspaces,
+    config and runtime folders under `home`."""
+
+    def __init__(self, root: Path, home: Path):
+        self.root, self.home, self.token = root, home, secrets.token_hex(16)
+        self.process, self.port, self.log = None, None, home / "server.log"
+        settings = home / "settings"
+        # every cell stays in the page (no windowing), so every prompt and output can be read;
+        # no news or update checks popping up over the notebook
+        for plugin, values in {"notebook-extension/tracker": {"windowingMode": "none"},
+                               "apputils-extension/notification": {"fetchNews": "false", "checkForUpdates": False}
+                               }.items():
+            path = settings / "@jupyterlab" / f"{plugin}.jupyterlab-settings"
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(json.dumps(values))
+        self.env = {**os.environ, "TVAD_THREADS": "1", "JUPYTER_CONFIG_DIR": str(home / "config"),
+                    "JUPYTER_RUNTIME_DIR": str(home / "runtime"), "IPYTHONDIR": str(home / "ipython")}
+        # the README's test command sets MPLBACKEND=Agg; a kernel that inherits it shows no figures
+        self.env.pop("MPLBACKEND", None)
+
+    @property
+    def url(self) -> str:
+        return f"http://127.0.0.1:{self.port}"
+
+    def start(self) -> None:
+        for _ in range(3):          # another process may take the free port before the server does
+            self.port = free_port()
+            command = [sys.executable, "-m", "jupyter", "lab", "--no-browser", "--ip", "127.0.0.1",
+                       "--port", str(self.port), "--ServerApp.port_retries=0", f"--ServerApp.token={self.token}",
+                       "--LabApp.expose_app_in_browser=True", f"--ServerApp.root_dir={self.root}",
+                       f"--LabApp.user_settings_dir={self.home / 'settings'}",
+                       f"--LabApp.workspaces_dir={self.home / 'workspaces'}"]
+            if os.geteuid() == 0:
+                command.append("--allow-root")
+            with open(self.log, "ab") as log:
+                self.process = subprocess.Popen(command, cwd=self.root, env=self.env, stdout=log,
+                                                stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                                start_new_session=True)
+            deadline = time.monotonic() + SERVER_START_S
+            while time.monotonic() < deadline and self.process.poll() is None:
+                with contextlib.suppress(OSError):
+                    self.api("GET", "status")
+                    return
+                time.sleep(0.5)
+            self.stop()
+        raise RuntimeError(f"JupyterLab did not start; its log:\n{self.log.read_text()[-3000:]}")
+
+    def api(self, method: str, path: str, timeout: float = 10):
+        request = urllib.request.Request(f"{self.url}/api/{path}", method=method,
+                                         headers={"Authorization": f"token {self.token}"})
+        with urllib.request.urlopen(request, timeout=timeout) as response:
+            body = response.read()
+        return json.loads(body) if body else None
+
+    def shutdown_kernel(self, path: str) -> None:
+        """End the session (and kernel) of the notebook at `path` (relative to root)."""
+        with contextlib.suppress(OSError, ValueError):
+            for session in self.api("GET", "sessions"):
+                if session.get("path") == path:
+                    self.api("DELETE", f"sessions/{session['id']}")
+
+    def stop(self) -> None:
+        """Stop the server and every kernel it started, whatever state they are in."""
+        if self.process is None:
+            return
+        if self.process.poll() is None:
+            with contextlib.suppress(OSError, ValueError):
+                self.api("POST", "shutdown")        # shuts down the kernels too
+            try:
+                self.process.wait(15)
+            except subprocess.TimeoutExpired:
+                pass
+        for sig in (signal.SIGTERM, signal.SIGKILL):
+            with contextlib.suppress(ProcessLookupError, PermissionError):
+                os.killpg(self.process.pid, sig)
+            try:
+                self.process.wait(5)
+                break
+            except subprocess.TimeoutExpired:
+                continue
+        # kernels run in their own sessions; any left are found by their connection file
+        runtime = str(self.home / "runtime")
+        for proc in Path("/proc").glob("[0-9]*"):
+            with contextlib.suppress(OSError):
+                if runtime in proc.joinpath("cmdline").read_bytes().decode(errors="replace"):
+                    os.kill(int(proc.name), signal.SIGKILL)
+        self.process = None
+
+
+@pytest.fixture(scope="module")
+def lab(browser, cached_models):
+    """JupyterLab serving copies of the lessons (notebooks/ and what lies beside them) from a
+    temporary folder, stopped and deleted at the end."""
+    home = Path(tempfile.mkdtemp(prefix="tvad-browser-"))
+    root = home / "root"
+    shutil.copytree(REPO / "notebooks", root / "notebooks", ignore=shutil.ignore_patterns(".ipynb_checkpoints"))
+    server = Lab(root, home)
+    try:
+        server.start()
+        yield server
+    finally:
+        server.stop()
+        shutil.rmtree(home, ignore_errors=True)
+
+
+# --- running a notebook and reading its page ----------------------------------------------
+
+KERNEL_READY = """() => {
+  const panel = window.jupyterapp && window.jupyterapp.shell.currentWidget;
+  const kernel = panel && panel.sessionContext && panel.sessionContext.session && panel.sessionContext.session.kernel;
+  return !!kernel && kernel.status === 'idle' && kernel.connectionStatus === 'connected';
+}"""
+
+# per code cell of the notebook model: its execution count and its errors ("ename: evalue")
+CELL_ERRORS = """() => {
+  const model = window.jupyterapp.shell.currentWidget.content.model, cells = [];
+  for (let i = 0; i < model.cells.length; i++) {
+    const cell = model.cells.get(i);
+    if (cell.type !== 'code') continue;
+    const errors = cell.outputs.toJSON().filter(o => o.output_type === 'error').map(o => `${o.ename}: ${o.evalue}`);
+    cells.push({index: i, count: cell.executionCount, errors: errors});
+  }
+  return cells;
+}"""
+
+# every rendered output, including those inside explorers' Output widgets
+OUTPUTS = """() => Array.from(document.querySelectorAll('.jp-Notebook .jp-OutputArea-output')).map(e => ({
+  mime: e.getAttribute('data-mime-type'), text: e.innerText,
+  cell: Array.from(document.querySelectorAll('.jp-Notebook .jp-Cell')).indexOf(e.closest('.jp-Cell'))}))"""
+
+# mark each explorer: a cell output holding a widget box with controls and an Output widget
+MARK_EXPLORERS = """() => {
+  let n = 0;
+  for (const out of document.querySelectorAll('.jp-Notebook .jp-Cell .jp-OutputArea-output')) {
+    if (out.parentElement.closest('.widget-output')) continue;          // an output inside a widget
+    const box = out.querySelector(':scope > .widget-box');
+    if (box && box.querySelector('.widget-output') && box.querySelector('.widget-slider, .widget-toggle-buttons')) {
+      box.setAttribute('data-explorer', String(n++));
+    }
+  }
+  return n;
+}"""
+
+
+def open_and_run(page, lab: Lab, path: str, deadline_s: float) -> tuple[float, float]:
+    """Open the notebook at `path`, run all its cells from the Run menu and wait until every
+    code cell has an execution count, or until a cell failed and the run stopped. Returns the
+    seconds until its kernel was ready and those the run took."""
+    from playwright.sync_api import TimeoutError as PlaywrightTimeout
+    opening = time.monotonic()
+    name = re.sub(r"\W", "-", Path(path).stem)
+    page.goto(f"{lab.url}/lab/workspaces/{name}/tree/{path}?reset&token={lab.token}")
+    try:
+        page.wait_for_selector(".jp-Notebook", timeout=60_000)
+    except PlaywrightTimeout:
+        raise AssertionError(f"JupyterLab did not show {path} within 60 s") from None
+    try:
+        page.wait_for_function(KERNEL_READY, timeout=60_000)
+    except PlaywrightTimeout:
+        raise AssertionError(f"the kernel of {path} was not ready within 60 s") from None
+    opened = time.monotonic() - opening
+    page.locator(".lm-MenuBar-itemLabel", has_text=re.compile(r"^Run$")).click()
+    page.locator(".lm-Menu-itemLabel", has_text=re.compile(r"^Run All Cells$")).click()
+    start = time.monotonic()
+    while True:
+        prompts = page.eval_on_selector_all(".jp-Notebook .jp-CodeCell .jp-InputArea-prompt",
+                                            "els => els.map(e => e.textContent.trim())")
+        running = [p for p in prompts if p in ("[*]:", "[ ]:", "")]
+        if prompts and not running:
+            break
+        if "[*]:" not in prompts and any(c["errors"] for c in page.evaluate(CELL_ERRORS)):
+            break                                       # a cell failed: Run All stops there
+        if time.monotonic() - start > deadline_s:
+            raise AssertionError(f"{path} did not finish in {deadline_s:.0f} s: prompts {prompts}")
+        time.sleep(0.5)
+    elapsed = time.monotonic() - start
+    try:
+        page.wait_for_function(KERNEL_READY, timeout=60_000)    # the last outputs are in
+    except PlaywrightTimeout:
+        raise AssertionError(f"the kernel of {path} stayed busy after its cells ran") from None
+    return opened, elapsed
+
+
+def problems(page) -> dict:
+    """What is wrong with the page's outputs: errors, text fallbacks, widgets left loading."""
+    cells = page.evaluate(CELL_ERRORS)
+    outputs = page.evaluate(OUTPUTS)
+    found = {
+        "not run": [f"cell {c['index']}" for c in cells if c["count"] is None],
+        "errors": [f"cell {c['index']}: {e}" for c in cells for e in c["errors"]],
+        # also what the kernel's error outputs and explorers' callbacks show
+        "tracebacks": [f"cell {o['cell']}: {o['text'][-400:]}" for o in outputs
+                       if o["mime"] == STDERR and TRACEBACK.search(o["text"])],
+        "text fallbacks": [f"cell {o['cell']}: {m.group(0)}" for o in outputs if o["mime"] is not None
+                           for m in FALLBACK.finditer(o["text"])],
+        "tqdm as text": [f"cell {o['cell']}: {o['text'][:120]!r}" for o in outputs
+                         if o["mime"] is not None and TQDM_TEXT.search(o["text"])],
+        "loading widgets": [f"cell {o['cell']}" for o in outputs
+                            if "Loading widget" in o["text"] or "Error displaying widget" in o["text"]],
+    }
+    return {key: value for key, value in found.items() if value}
+
+
+def stderr_texts(page) -> list[str]:
+    """The stderr outputs that are not errors (warnings and the like), for the report."""
+    return [o["text"].strip() for o in page.evaluate(OUTPUTS)
+            if o["mime"] == STDERR and not TRACEBACK.search(o["text"])]
+
+
+def image_hash(explorer) -> str | None:
+    """A hash of the figure an explorer's Output widget shows (None while there is none)."""
+    images = explorer.locator(".widget-output img")
+    if images.count() == 0:
+        return None
+    src = images.first.get_attribute("src")
+    return hashlib.sha256(src.encode()).hexdigest() if src else None
+
+
+def interact(explorer, timeout_s: float) -> str:
+    """Change the explorer's first control that can change, once (a slider one step by
+    keyboard, a toggle button not selected yet by a click), and wait for its figure to change.
+    Returns what was done; AssertionError if the figure stays as it was."""
+    before = image_hash(explorer)
+    assert before is not None, "the explorer shows no figure"
+    controls = explorer.locator(".widget-slider, .widget-toggle-buttons")
+    for i in range(controls.count()):
+        control = controls.nth(i)
+        if "widget-slider" in control.get_attribute("class").split():
+            handle = control.locator(".noUi-handle").first
+            low, high, value = (handle.get_attribute(f"aria-value{a}") for a in ("min", "max", "now"))
+            if low == high:
+                continue                                    # a slider with one value
+            label = control.locator(".widget-label").inner_text()
+            handle.scroll_into_view_if_needed()
+            handle.focus()
+            handle.press("ArrowLeft" if value == high else "ArrowRight")
+            done = f"slider {label!r} {value} -> {handle.get_attribute('aria-valuenow')}"
+            assert handle.get_attribute("aria-valuenow") != value, f"{done}: the slider did not move"
+        else:
+            buttons = control.locator("button:not(.mod-active):not([disabled])")
+            if buttons.count() == 0:
+                continue
+            label = buttons.first.inner_text()
+            buttons.first.scroll_into_view_if_needed()
+            buttons.first.click()
+            done = f"toggle button {label!r}"
+        break
+    else:
+        raise AssertionError(f"none of its {controls.count()} control(s) can change")
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        after = image_hash(explorer)
+        if after is not None and after != before:
+            return done
+        time.sleep(0.25)
+    raise AssertionError(f"{done}: the figure did not change within {timeout_s:.0f} s")
+
+
+def check_explorers(page, expected: int, timeout_s: float = REDRAW_TIMEOUT_S) -> list[str]:
+    """Every explorer renders with controls and a figure, and one interaction redraws it."""
+    found = page.evaluate(MARK_EXPLORERS)
+    assert found == expected, f"{found} explorer(s) render as widgets, expected {expected}"
+    done = []
+    for i in range(found):
+        explorer = page.locator(f'[data-explorer="{i}"]')
+        try:
+            done.append(interact(explorer, timeout_s))
+        except AssertionError as error:
+            raise AssertionError(f"explorer {i + 1} of {found}: {error}") from None
+    page.wait_for_function(KERNEL_READY, timeout=60_000)
+    return done
+
+
+def explorer_calls(notebook: Path) -> int:
+    nb = nbformat.read(notebook, as_version=4)
+    return sum(len(EXPLORER_CALL.findall(cell.source)) for cell in nb.cells if cell.cell_type == "code")
+
+
+@contextlib.contextmanager
+def notebook_page(browser, lab: Lab, path: str):
+    """A fresh page; the notebook's kernel is shut down afterwards."""
+    context = browser.new_context(viewport={"width": 1400, "height": 1000})
+    try:
+        yield context.new_page()
+    finally:
+        context.close()
+        lab.shutdown_kernel(path)
+
+
+# --- the tests ----------------------------------------------------------------------------
+
+def test_there_are_lessons():
+    assert LESSONS, "no notebooks/*.ipynb"
+
+
+@pytest.mark.parametrize("lesson", LESSONS, ids=[p.stem for p in LESSONS])
+def test_lesson_in_browser(lesson, lab, browser):
+    path = f"notebooks/{lesson.name}"
+    with notebook_page(browser, lab, path) as page:
+        opened, seconds = open_and_run(page, lab, path, LESSON_DEADLINE_S)
+        found = problems(page)
+        assert not found, f"{lesson.name} after running all cells: {found}"
+        start = time.monotonic()
+        interactions = check_explorers(page, explorer_calls(lesson))
+        found = problems(page)
+        assert not found, f"{lesson.name} after the interactions {interactions}: {found}"
+        bars = page.locator(".jp-Notebook .widget-hprogress").count()
+        warnings = stderr_texts(page)
+        print(f"\n[browser] {lesson.stem}: opened in {opened:.1f} s, ran in {seconds:.1f} s; "
+              f"{len(interactions)} explorer(s), interactions in {time.monotonic() - start:.1f} s: {interactions}; {bars} progress bar widget(s); "
+              f"{len(warnings)} stderr output(s) {[w[:200] for w in warnings]}")
+
+
+PROBE = [
+    # a tvad_mini training bar (tqdm.auto) and a harmless stderr line and warning
+    "import sys, warnings\nimport tvad_mini as tv\nenv = tv.make_env('moving_block')\n"
+    "tv.train(tv.make_model('ae', env, hidden=16), tv.collect(env, 10, 4, seed=0), steps=3, progress=True)\n"
+    "print('harmless', file=sys.stderr)\nwarnings.warn('harmless')",
+    # a progress bar drawn as text
+    "from tqdm import tqdm\nfor _ in tqdm(range(3)): pass",
+    # widgets shown as text, and a figure shown as text
+    "import ipywidgets as W, matplotlib.pyplot as plt\nprint(repr(W.VBox([W.IntSlider(3)])))\n"
+    "print(repr(plt.figure())); plt.close('all')",
+    # two explorers that redraw, and one whose figure never changes
+    "from tvad_mini import widgets\nwidgets.aliasing_explorer(env)",
+    # (its slider has one value: the interaction takes the toggle buttons)
+    "from tvad_mini.viz import draw_block_world\nmode, one, shown = W.ToggleButtons(options=[1, 5]), W.IntSlider(0, 0, 0), W.Output()\n"
+    "scene = lambda: draw_block_world(env, [mode.value, 1]).figure\nmode.observe(lambda _: widgets.redraw_into(shown, scene), 'value')\n"
+    "widgets.redraw_into(shown, scene)\nW.VBox([one, mode, shown])",
+    "still, out = W.IntSlider(0, 0, 5), W.Output()\n"
+    "widgets.redraw_into(out, lambda: draw_block_world(env, [1, 1]).figure)\nW.VBox([still, out])",
+    "raise ValueError('probe failure')",
+    "print('never runs')",
+]
+
+
+def test_checks_catch_failures(lab, browser):
+    """The checks above find what they look for: a probe notebook with a failing cell, a text
+    progress bar, widgets shown as text, an explorer that never redraws and one that does not
+    render."""
+    nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(source) for source in PROBE])
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    nbformat.write(nb, lab.root / "probe.ipynb")
+    with notebook_page(browser, lab, "probe.ipynb") as page:
+        open_and_run(page, lab, "probe.ipynb", 120)                 # stops at the failure, long before
+        found = problems(page)
+        assert found.pop("not run") == ["cell 7"]
+        assert found.pop("errors") == ["cell 6: ValueError: probe failure"]
+        assert [t.split(":")[0] for t in found.pop("tracebacks")] == ["cell 6"]
+        assert [t.split(": ", 1)[1] for t in found.pop("text fallbacks")] == [
+            "VBox(children=", "IntSlider(value=", "<Figure size 640x480 with"]
+        assert [t.split(":")[0] for t in found.pop("tqdm as text")] == ["cell 1"]
+        assert not found
+        assert page.locator(".jp-Cell").nth(0).locator(".widget-hprogress").count() == 1   # the bar is a widget
+        assert any("harmless" in text for text in stderr_texts(page))
+        with pytest.raises(AssertionError, match="explorer 3 of 3: slider .* the figure did not change"):
+            check_explorers(page, expected=3, timeout_s=5)
+        with pytest.raises(AssertionError, match="2 explorer"):
+            page.evaluate("() => document.querySelectorAll('[data-explorer]').forEach(e => e.removeAttribute('data-explorer'))")
+            page.evaluate("() => document.querySelectorAll('.widget-output')[1].remove()")
+            check_explorers(page, expected=3, timeout_s=5)
