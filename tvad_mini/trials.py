@@ -135,9 +135,10 @@ class CartpoleResult:
 
 class CartpolePolicy:
     """The low level under test, batched over n trials: poses (n, 3) and imprints (n, *obs)
-    -> regrasp actions (n, 3). `controller` is a model (the tracker's latent, goal latent from
-    the goal imprint, latent LQR with R = r I), "oracle" (u = goal - s, with Gaussian noise of
-    std `pose_noise` (3,) on s if given) or "none" (u = 0)."""
+    -> regrasp actions (n, 3). `controller` is a model (the latent of a LatentTracker with
+    n_candidates that scores the latest `window` imprints, goal latent from the goal imprint,
+    latent LQR with R = r I), "oracle" (u = goal - s, with Gaussian noise of std `pose_noise`
+    (3,) on s if given) or "none" (u = 0)."""
 
     REFERENCES = ("oracle", "none")
 
@@ -158,7 +159,6 @@ class CartpolePolicy:
             goal_obs = env.observe(env.goal_state[None])
             self.z_goal = LatentTracker(controller, n_candidates, seed=seed).reset(goal_obs).repeat(n, 1)
             self.tracker = LatentTracker(controller, n_candidates, seed=seed + 1, window=window)
-            self.z = None
 
     def __call__(self, poses: np.ndarray, obs: np.ndarray, last_regrasp: np.ndarray | None) -> np.ndarray:
         if self.controller == "none":
@@ -166,14 +166,14 @@ class CartpolePolicy:
         if self.controller == "oracle":
             noise = 0.0 if self.noise is None else self.rng.normal(0.0, self.noise, poses.shape)
             return self.goal - (poses + noise)
-        self.z = self.tracker.reset(obs) if last_regrasp is None else self.tracker.update(last_regrasp, obs)
-        return self.lqr.act(self.z, self.z_goal)
+        z = self.tracker.reset(obs) if last_regrasp is None else self.tracker.update(last_regrasp, obs)
+        return self.lqr.act(z, self.z_goal)
 
 
 def cartpole_trials(env, controller, n_trials: int = 20, max_steps: int = 200, seed: int = 0,
                     **policy) -> CartpoleResult:
-    """Table 3's protocol: n_trials cartpole trials (one physics space each, perturbations
-    seeded by (seed, trial)) of at most max_steps steps, the low level `controller` (a model,
+    """Table 3's protocol: n_trials cartpole trials (one physics space each, its perturbations
+    drawn from a child of SeedSequence(seed)) of at most max_steps steps, the low level `controller` (a model,
     "oracle" or "none"; see CartpolePolicy, which takes the other keyword options) batched over
     the trials. A step survived is one after whose high-level turn the trial has not failed."""
     check_count("n_trials", n_trials)
