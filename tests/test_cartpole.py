@@ -13,20 +13,6 @@ def world():
     return tv.make_env("cartpole", sensor="bubbles")
 
 
-def saturated_substeps(trial, seconds, **velocities):
-    """How many substeps of trial.run(seconds, ...) had each grasp joint at its force limit."""
-    counts, step = np.zeros(2, int), trial.space.step
-
-    def counting(dt):
-        step(dt)
-        for k, limit in enumerate((cp.GRASP_FORCE, cp.GRASP_TORQUE)):
-            counts[k] += trial.grasp[k].impulse / dt >= 0.999 * limit
-    trial.space.step = counting
-    trial.run(seconds, **velocities)
-    trial.space.step = step
-    return counts
-
-
 def test_a_trial_starts_upright_and_held_at_the_goal(world):
     trial = world.trial(0)
     np.testing.assert_allclose(trial.pose, world.goal_state, atol=1e-9)
@@ -52,7 +38,7 @@ def test_the_grasp_holds_the_pole_at_rest(world):
 def test_a_cart_move_makes_the_grasp_slip_at_its_force_limits(world):
     trial = world.trial(0)
     speed = np.pi * 25.0 / (2 * cp.PERTURB_S) * np.sin(np.pi * trial.midpoints(cp.PERTURB_S) / cp.PERTURB_S)
-    counts = saturated_substeps(trial, cp.PERTURB_S, driver_velocities=[(v, 0.0) for v in speed])
+    counts = trial.saturation(cp.PERTURB_S, driver_velocities=[(v, 0.0) for v in speed])
     assert counts[0] > 40 and counts[1] > 80          # of 100 substeps: the grasp really slips
     assert trial.cart_position == pytest.approx(25.0, abs=0.5)
     assert np.abs(trial.pose - world.goal_state).max() > 0.1

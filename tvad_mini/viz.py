@@ -262,10 +262,10 @@ def plot_cartpole_frame(env: TactileCartpole, result, trial: int, t: int):
     """Step t of one trial of a CartpoleResult: the scene after the perturbation, both
     imprints, and the pole angle and pose over the whole trial with step t marked."""
     fig, axes = plt.subplots(1, 4, figsize=(14, 3.4), width_ratios=(1.2, 0.8, 0.8, 1.6))
-    pose = result.poses[trial, t]
-    draw_cartpole(env, result.carts[trial, t], result.tilts[trial, t], np.clip(pose, env.state_low, env.state_high),
-                  ax=axes[0], title=f"step {t + 1}: after the perturbation")
-    draw_imprints(env.observe(np.clip(pose, env.state_low, env.state_high)[None])[0], axes=axes[1:3])
+    pose = np.clip(result.poses[trial, t], env.state_low, env.state_high)
+    draw_cartpole(env, result.carts[trial, t], result.tilts[trial, t], pose, ax=axes[0],
+                  title=f"step {t + 1}: after the perturbation")
+    draw_imprints(env.observe(pose[None])[0], axes=axes[1:3])
     ax = axes[3]
     steps = np.arange(1, result.poses.shape[1] + 1)
     ax.plot(steps, result.tilts[trial], label="pole angle after the perturbation [rad]")

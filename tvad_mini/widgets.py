@@ -222,8 +222,10 @@ def cartpole_trial_explorer(env, results: dict, trial: int = 0) -> W.Widget:
         return viz.plot_cartpole_frame(env, result, trial, t.value)
 
     def new_method(_):
+        step = t.value
         t.max = max(int(results[method.value].steps[trial]) - 1, 0)
-        redraw_into(out, draw)
+        if t.value == step:             # else the slider's own observer has redrawn already
+            redraw_into(out, draw)
 
     method.observe(new_method, "value")
     t.observe(lambda _: redraw_into(out, draw), "value")

@@ -198,6 +198,15 @@ class CartpoleTrial:
             step(DT)
         gripper.angular_velocity = 0.0
 
+    def saturation(self, seconds: float, driver_velocities=None) -> np.ndarray:
+        """Run the physics as run(seconds, driver_velocities) does and count, per grasp joint
+        (slide, twist), the substeps in which it sat at its force limit: (2,) int."""
+        counts = np.zeros(2, int)
+        for k in range(int(round(seconds / DT))):
+            self.run(DT, None if driver_velocities is None else driver_velocities[k:k + 1])
+            counts += [joint.impulse / DT >= 0.999 * joint.max_force for joint in self.grasp]
+        return counts
+
     @staticmethod
     def midpoints(seconds: float) -> np.ndarray:
         """The times (s) of the substeps' midpoints over `seconds`."""
