@@ -1,6 +1,7 @@
 """python -m tvad_mini reproduce: the table layout, and one quick end-to-end run."""
 import json
 
+import numpy as np
 import pytest
 
 from tvad_mini.__main__ import main
@@ -8,30 +9,71 @@ from tvad_mini.reproduce import run
 from tvad_mini.tables import table1
 
 
+def fake_stats(row: dict, mean_shift: float = 0.0) -> dict:
+    """over_seeds' statistics of a row: median the row, mean shifted, interval half to twice."""
+    return {"median": row, "mean": {k: v + mean_shift for k, v in row.items()}, "min": row, "max": row,
+            "low": {k: v / 2 for k, v in row.items()}, "high": {k: 2 * v for k, v in row.items()}}
+
+
 def fake_results():
     row = {"lqr_mean": 0.5, "lqr_std": 1.0, "lqr_success": 0.9, "mpc_mean": 0.4, "mpc_std": 0.8, "mpc_success": 0.95,
            "reconstruction": 1e-3, "pred_1": 2e-3, "pred_5": 3e-3, "pred_10": 4e-3, "history_1": 1e-3,
            "history_5": 2.5e-3, "history_10": 3.5e-3, "unaliased_exact": 0.987, "full_lqr_mean": 0.0,
            "full_lqr_std": 0.0, "full_lqr_success": 1.0, "full_pred_1": 1.5e-3}
-    return {"rows": {"ae": row, "vad": row}, "control": {"steps": 10}, "n_trials": 100, "encoder_floor": 9e-3}
+    gap = {"difference": -1.5, "low": -2.0, "high": -1.0, "clear": True}
+    return {"rows": {"ae": fake_stats(row, 0.25), "vad": fake_stats(row)}, "control": {"steps": 10}, "n_trials": 100,
+            "encoder_floor": 9e-3, "seeds": [0, 1, 2, 3, 4],
+            "differences": {"lqr_mean": {"ae": gap}, "mpc_mean": {"ae": {**gap, "high": 0.5, "clear": False}}}}
 
 
 def test_table1_layout():
     table = table1(fake_results()).splitlines()
+    assert "over the training seeds [0, 1, 2, 3, 4]: median · mean [bootstrap 95% interval" in table[0]
     assert table[2].startswith("| Method | LQR Pose Error Mean | LQR Std | Reconstruction Error | Prediction Error 1 step")
-    # ours, then the paper's Table 1 in brackets
-    assert table[4] == ("| AE | 0.50 (2.13) | 1.00 (4.36) | 1.00e-03 (2.21e-03) | 2.00e-3 (21.19e-3) | 3.00e-3 (318.40e-3) "
-                        "| 4.00e-3 (1045.30e-3) |")
-    assert table[5].startswith("| VAD (ours) | 0.50 (0.53) |")
+    # ours (median · mean [interval]), then the paper's Table 1 in brackets
+    assert table[4].startswith("| AE | 0.50 · 0.75 [0.25, 1.00] (2.13) | 1.00 · 1.25 [0.50, 2.00] (4.36) |")
+    assert table[5].startswith("| VAD (ours) | 0.50 [0.25, 1.00] (0.53) |")      # median = mean: one number
     assert "| VAD (ours) | 1.00e-3 | 2.50e-3 | 3.50e-3 | 98.7% | 90% | 0.40 | 0.80 | 95% |" in table
     assert "| VAD (ours) | 0.50 | 90% | 0.00 | 100% | 1.50e-3 |" in table
+    assert "| LQR | -1.50 [-2.00, -1.00]: clear |" in table
+    assert "| MPC | -1.50 [-2.00, 0.50]: within the noise |" in table
+
+
+def test_over_seeds_bootstraps_seeds_and_trials():
+    from tvad_mini.reproduce import contrasts, over_seeds
+    rng = np.random.default_rng(0)
+    runs = {seed: {"error": 0.0, "scalar": float(seed), "_trials": {"error": rng.normal(seed, 1.0, 50)}}
+            for seed in range(5)}
+    stats = over_seeds(runs)
+    assert stats["median"]["scalar"] == 2.0 and stats["mean"]["scalar"] == 2.0
+    assert stats["min"]["scalar"] == 0.0 and stats["max"]["scalar"] == 4.0
+    assert stats["low"]["error"] < stats["mean"]["error"] < stats["high"]["error"]
+    assert abs(stats["mean"]["error"] - np.mean([run["_trials"]["error"].mean() for run in runs.values()])) < 1e-12
+    # seeds that disagree widen the interval far beyond what the trials alone would give
+    assert stats["high"]["error"] - stats["low"]["error"] > 1.0
+    far = {seed: {"error": 0.0, "_trials": {"error": run["_trials"]["error"] + 10}} for seed, run in runs.items()}
+    gaps = contrasts({"vad": runs, "ae": far, "ad": runs}, ("error",))["error"]
+    assert gaps["ae"]["clear"] and gaps["ae"]["high"] < 0 and not gaps["ad"]["clear"]
+    assert over_seeds(runs) == stats            # seeded: the same numbers every time
 
 
 def test_jobs_only_where_a_task_runs_models_in_parallel():
     with pytest.raises(ValueError, match="jobs"):
-        run("moving-block", quick=True, out=None, json_path=None, jobs=2)
-    with pytest.raises(ValueError, match="jobs"):
-        run("rod", quick=True, out=None, json_path=None, jobs=0)
+        run("latent-analysis", quick=True, out=None, json_path=None, jobs=2)
+    for jobs in (0, -1, 1.5):
+        with pytest.raises(ValueError, match="jobs"):
+            run("rod", quick=True, out=None, json_path=None, jobs=jobs)
+
+
+def test_outputs_checked_before_any_work(tmp_path):
+    a_file = tmp_path / "file"
+    a_file.write_text("")
+    with pytest.raises(ValueError, match="--out must be a folder"):
+        run("moving-block", quick=True, out=a_file, json_path=None)
+    with pytest.raises(ValueError, match="--json: the folder"):
+        run("rod", quick=True, out=None, json_path=tmp_path / "missing" / "r.json")
+    with pytest.raises(ValueError, match="--json must be a file name"):
+        run("rod", quick=True, out=None, json_path=tmp_path)
 
 
 def test_unknown_task():
@@ -47,9 +89,12 @@ def test_quick_run_writes_table_json_and_figures(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "| VAD (ours) |" in printed and "MPC Pose Error Mean" in printed and "full window" in printed
     numbers = json.loads((tmp_path / "table1.json").read_text())
-    assert numbers["quick"] is True and set(numbers["rows"]) == {"ae", "e2c", "ad", "vad"}
-    for row in numbers["rows"].values():
+    assert numbers["quick"] is True and set(numbers["rows"]) == {"ae", "e2c", "ad", "vad"} and numbers["seeds"] == [0]
+    for stats in numbers["rows"].values():
+        row = stats["median"]
         assert 0 <= row["lqr_success"] <= 1 and row["lqr_mean"] >= 0 and row["pred_10"] > 0
+        assert stats["low"]["lqr_mean"] <= row["lqr_mean"] <= stats["high"]["lqr_mean"]
+    assert set(numbers["differences"]["lqr_mean"]) == {"ae", "e2c", "ad"}
     for name in ("moving_block_latents.png", "moving_block_control.png"):
         assert (tmp_path / name).stat().st_size > 1000
 
@@ -78,8 +123,7 @@ def fake_rod_results():
         for metric, value in (("pose", 4.0), ("imprint", 2e-4)):
             stats[f"{metric}_{d}_mean"], stats[f"{metric}_{d}_std"] = value, value / 2
     stats.update({"reconstruction": 1e-3, "pred_1": 2e-3, "pred_5": 3e-3, "pred_10": 4e-3})
-    low = {k: v / 2 for k, v in stats.items()}
-    row = {"median": stats, "min": low, "max": {k: 2 * v for k, v in stats.items()}}
+    row = fake_stats(stats)
     return {"rows": {"bubbles": {"ae": row, "vad": row}}, "seeds": [0, 1, 2], "diameters": [20.0, 15.0, 30.0],
             "control": {"steps": 20, "n_trials": 50}}
 
@@ -88,10 +132,10 @@ def test_rod_tables_layout():
     from tvad_mini.tables import rod_tables
     text = rod_tables(fake_rod_results())
     assert "## Table 2, bubbles: final pose error [mm]" in text and "## Table 6, bubbles" in text
-    # ours, the paper's in brackets, then the range of the means over the seeds
-    assert "| VAD (ours) | 4.00 (5.23) | 2.00 (4.06) | 2.00 to 8.00 | 4.00 (10.91) |" in text
-    assert "| AE | 2.000e-04 (8.6062) |" in text
-    assert "medians over the training seeds [0, 1, 2]" in text.lower()
+    # ours over the seeds (paper), the median std (paper), then the range of the means over the seeds
+    assert "| VAD (ours) | 4.00 [2.00, 8.00] (5.23) | 2.00 (4.06) | 4.00 to 4.00 | 4.00 [2.00, 8.00] (10.91) |" in text
+    assert "| AE | 2.000e-04 [1.000e-04, 4.000e-04] (8.6062) |" in text
+    assert "over the training seeds [0, 1, 2]" in text
 
 
 def test_quick_rod_run(tmp_path, capsys):
@@ -105,26 +149,31 @@ def test_quick_rod_run(tmp_path, capsys):
     for sensor in ("bubbles", "gelslim"):
         for kind, stats in numbers["rows"][sensor].items():
             run = numbers["per_seed"][sensor][kind]["0"]
-            assert stats["median"] == run == stats["min"] == stats["max"]         # one seed: its own numbers
+            assert stats["median"] == run == stats["mean"] == stats["min"] == stats["max"]   # one seed: its own numbers
+            assert stats["low"]["pose_20_mean"] <= run["pose_20_mean"] <= stats["high"]["pose_20_mean"]
             assert all(run[f"pose_{d}_mean"] >= 0 for d in (20, 15, 30)) and run["pred_10"] > 0
 
 
 def fake_cartpole_results(seeds=(0, 1, 2)):
     row = {"steps_mean": 150.0, "steps_std": 20.0, "angle": 0.05, "slip": 3, "drop": 0, "cap": 17}
-    stats = {"median": row, "min": {**row, "steps_mean": 100.0}, "max": {**row, "steps_mean": 200.0}}
+    stats = {**fake_stats(row), "min": {**row, "steps_mean": 100.0}, "max": {**row, "steps_mean": 200.0}}
     return {"rows": {"gelslim": {"vad": stats, "none": stats}}, "seeds": list(seeds), "noise": (2.0, 5.0, 0.1),
-            "protocol": {"n_trials": 20, "max_steps": 200, "seed": 0}}
+            "protocol": {"n_trials": 20, "max_steps": 200, "seed": 0},
+            "differences": {"gelslim": {"steps_mean": {"none": {"difference": 120.0, "low": 100.0, "high": 140.0,
+                                                                "clear": True}}}}}
 
 
 def test_table3_layout():
     from tvad_mini.tables import table3
     text = table3(fake_cartpole_results())
     assert "## Table 3, gelslim" in text and "at most 200 steps" in text
-    # ours, the paper's in brackets, the range over the seeds, how the trials ended
-    assert "| VAD (ours) | 150.00 (73.06) | 20.00 (23.25) | 0.0500 (0.09267) | 100.00 to 200.00 | 3 / 0 / 17 |" in text
-    assert "| no correction | 150.00 | 20.00 | 0.0500 | 100.00 to 200.00 | 3 / 0 / 17 |" in text
+    # ours over the seeds, the paper's in brackets, the range over the seeds, how the trials ended
+    assert ("| VAD (ours) | 150.00 [75.00, 300.00] (73.06) | 20.00 (23.25) | 0.0500 [0.0250, 0.1000] (0.09267) "
+            "| 100.00 to 200.00 | 3 / 0 / 17 |") in text
+    assert "| no correction | 150.00 [75.00, 300.00] | 20.00 | 0.0500 [0.0250, 0.1000] | 100.00 to 200.00 | 3 / 0 / 17 |" in text
+    assert "| steps survived | 120.0 [100.0, 140.0]: clear |" in text
     single = table3(fake_cartpole_results(seeds=(0,)))
-    assert "| VAD (ours) | 150.00 (73.06) | 20.00 (23.25) | 0.0500 (0.09267) | 3 / 0 / 17 |" in single
+    assert "| VAD (ours) | 150.00 [75.00, 300.00] (73.06) | 20.00 (23.25) | 0.0500 [0.0250, 0.1000] (0.09267) | 3 / 0 / 17 |" in single
 
 
 def test_quick_cartpole_run(tmp_path, capsys):

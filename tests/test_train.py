@@ -88,9 +88,24 @@ def test_rod_recipes_and_training_seeds(monkeypatch, tmp_path):
     paths = {cache_path("rod_bubbles", "vad", seed) for seed in (0, 1, 2)}
     assert len(paths) == 3 and cache_path("moving_block", "vad") == cache_path("moving_block", "vad", 0)
     assert recipe("rod_bubbles", "ad", 2)["seed"] == 2
-    for bad in (-1, 1.5, "0"):
+    for bad in (-1, 1.5, "0", 2 ** 64):
         with pytest.raises(ValueError, match="seed"):
             recipe("rod_bubbles", "ad", bad)
+
+
+def test_tvad_seed_sets_the_default_training_seed(monkeypatch, tmp_path):
+    from tvad_mini.recipes import default_seed
+    monkeypatch.setenv("TVAD_CACHE", str(tmp_path))
+    monkeypatch.delenv("TVAD_SEED", raising=False)
+    assert default_seed() == 0 and cache_path("rod_bubbles", "vad") == cache_path("rod_bubbles", "vad", 0)
+    monkeypatch.setenv("TVAD_SEED", "2")
+    assert default_seed() == 2 and recipe("rod_bubbles", "ad")["seed"] == 2
+    assert cache_path("rod_bubbles", "vad") == cache_path("rod_bubbles", "vad", 2) != cache_path("rod_bubbles", "vad", 0)
+    assert recipe("rod_bubbles", "ad", 1)["seed"] == 1            # an explicit seed wins
+    for bad in ("-1", "one", "1.5"):
+        monkeypatch.setenv("TVAD_SEED", bad)
+        with pytest.raises(ValueError, match="TVAD_SEED"):
+            cache_path("moving_block", "ae")
 
 
 def test_pretrained_interrupted_mid_training_leaves_the_cache_as_it_was(monkeypatch, tmp_path):

@@ -11,6 +11,16 @@ from pathlib import Path
 from .files import REPOSITORY
 
 
+def check_exercises(args) -> None:
+    """ValueError naming the argument unless --solutions holds problem sets and --exercises
+    can be a folder."""
+    solutions = Path(args.solutions)
+    if not (solutions.is_dir() and any(solutions.glob("[0-9]*.ipynb"))):
+        raise ValueError(f"--solutions: {solutions} is not a folder of problem sets (NN_name.ipynb)")
+    if Path(args.exercises).exists() and not Path(args.exercises).is_dir():
+        raise ValueError(f"--exercises must be a folder, but {args.exercises} is a file")
+
+
 def exercises(args) -> int:
     """Generate exercises/ from solutions/, or with --check report stale ones."""
     from . import course
@@ -22,6 +32,12 @@ def exercises(args) -> int:
     for path in course.generate_exercises(args.solutions, args.exercises):
         print(f"wrote {path}")
     return 0
+
+
+def check_figures(args) -> None:
+    """ValueError unless --out can be a folder."""
+    if Path(args.out).exists() and not Path(args.out).is_dir():
+        raise ValueError(f"--out must be a folder for the figures, but {args.out} is a file")
 
 
 def figures(args) -> int:
@@ -38,6 +54,11 @@ def figures(args) -> int:
     fig.savefig(out / "aliased_pair.png", dpi=80)
     print(f"wrote {out / 'aliased_pair.png'}")
     return 0
+
+
+def check_reproduce(args) -> None:
+    from .reproduce import check_run
+    check_run(args.task, args.out, args.json, args.jobs)
 
 
 def reproduce(args) -> int:
@@ -60,25 +81,34 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--check", action="store_true", help="exit 1 if exercises/ is out of date")
     ex.add_argument("--solutions", default=REPOSITORY / "solutions", help="folder of solution notebooks")
     ex.add_argument("--exercises", default=REPOSITORY / "exercises", help="folder to write exercises to")
-    ex.set_defaults(run=exercises)
+    ex.set_defaults(run=exercises, validate=check_exercises)
     fig = commands.add_parser("figures", help="write the README's figures (computed, not drawn by hand)")
     fig.add_argument("--out", default=REPOSITORY / "docs", help="folder for the PNG files")
-    fig.set_defaults(run=figures)
+    fig.set_defaults(run=figures, validate=check_figures)
     rep = commands.add_parser("reproduce", help="measure the paper's tables on our simulations")
     rep.add_argument("task", choices=list(TASKS), help="; ".join(f"{k}: {v}" for k, v in TASKS.items()))
-    rep.add_argument("--quick", action="store_true", help="a smoke run: moving-block and latent-analysis train for a quarter of the steps (not the reference numbers); rod uses training seed 0 only; cartpole training seed 0 and 5 trials of at most 50 steps")
+    rep.add_argument("--quick", action="store_true", help="a smoke run on one training seed ($TVAD_SEED, else 0) instead of "
+                     "five: moving-block and latent-analysis train for a quarter of the steps (not the reference numbers); "
+                     "cartpole runs 5 trials of at most 50 steps")
     rep.add_argument("--out", default=None, help="folder for the figures")
     rep.add_argument("--json", default=None, help="file for the numbers as JSON")
     rep.add_argument("--no-progress", action="store_true", help="no progress bars")
     rep.add_argument("--jobs", type=int, default=1,
-                     help="rod, cartpole: train and measure this many models at once, one process and torch thread each "
+                     help="moving-block, rod, cartpole: train and measure this many models at once, one process and torch thread each "
                           "(2 on 2 cores halves the time; the numbers are the same)")
-    rep.set_defaults(run=reproduce)
+    rep.set_defaults(run=reproduce, validate=check_reproduce)
     return parser
 
 
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
+    """Run one command; a bad argument is one line on stderr (argparse's style) and exit 2."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    commands = {name: action for action in parser._subparsers._group_actions for name, action in action.choices.items()}
+    try:
+        args.validate(args)
+    except ValueError as err:
+        commands[args.command].error(str(err))
     return args.run(args)
 
 

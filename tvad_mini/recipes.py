@@ -11,12 +11,15 @@ uniform in the box, so 31% of the moves hit a wall: the lesson on what walls do 
 latent dynamics), "moving_block_full" (the sensor sees the whole grid: no aliasing), and
 "rod_bubbles" and "rod_gelslim" (paper section 5.3: 500 trajectories of 10 regrasps on the
 20 mm rod). `pretrained(task, kind, seed)`: the training seed, which also seeds the initial
-weights; results on the rod depend on it, so its evaluation trains several.
+weights; without one, $TVAD_SEED (default 0), so that `TVAD_SEED=1` runs every lesson on
+seed-1 models. Results depend on the seed (and on the CPU), so the course asserts only what
+holds for seeds 0, 1 and 2, and `reproduce` reports over five.
 """
 from __future__ import annotations
 
 import hashlib
 import json
+import os
 from pathlib import Path
 
 from .data import Trajectories, collect
@@ -94,10 +97,31 @@ RECIPES = {
 }
 
 
-def recipe(task: str, kind: str, seed: int = 0) -> dict:
-    """The world, data, model config, training options and training seed of `task` for model
-    `kind`; `seed` (an int >= 0) is added to the recipe's own."""
+def default_seed() -> int:
+    """The training seed of `pretrained` when none is given: $TVAD_SEED if set (a whole
+    number >= 0), else 0. Read at every call, so a notebook's environment decides it."""
+    value = os.environ.get("TVAD_SEED", "").strip() or "0"
+    if not value.isdigit():
+        raise ValueError(f"TVAD_SEED must be a whole number >= 0 (a training seed), got {value!r}")
+    return int(value)
+
+
+MAX_SEED = 2 ** 32 - 1      # torch's and numpy's generators take any seed up to this
+
+
+def training_seed(seed: int | None) -> int:
+    """`seed` checked (an int from 0 to MAX_SEED), or default_seed() for None."""
+    seed = default_seed() if seed is None else seed
     check_count("seed", seed, minimum=0)
+    if seed > MAX_SEED:
+        raise ValueError(f"seed must be at most {MAX_SEED}, got {seed}")
+    return int(seed)
+
+
+def recipe(task: str, kind: str, seed: int | None = None) -> dict:
+    """The world, data, model config, training options and training seed of `task` for model
+    `kind`; `seed` (an int >= 0, default $TVAD_SEED or 0) is added to the recipe's own."""
+    seed = training_seed(seed)
     if task not in RECIPES:
         raise ValueError(f"unknown task {task!r}; expected one of {sorted(RECIPES)}")
     models = RECIPES[task]["models"]
@@ -125,17 +149,19 @@ def recipe_data(task: str) -> tuple[Trajectories, Trajectories]:
                  for part in ("train", "test"))
 
 
-def cache_path(task: str, kind: str, seed: int = 0) -> Path:
-    """The model file for this recipe, seed and library version."""
+def cache_path(task: str, kind: str, seed: int | None = None) -> Path:
+    """The model file for this recipe, seed (default $TVAD_SEED or 0) and library version."""
+    seed = training_seed(seed)
     key = json.dumps({"recipe": recipe(task, kind, seed), "version": __version__}, sort_keys=True)
     digest = hashlib.sha256(key.encode()).hexdigest()[:16]
     return cache_dir() / f"{task}-{kind}-{digest}.pt"
 
 
-def pretrained(task: str, kind: str, seed: int = 0, progress: bool = False) -> LatentModel:
+def pretrained(task: str, kind: str, seed: int | None = None, progress: bool = False) -> LatentModel:
     """The model of `kind` trained with `task`'s reference recipe and training seed `seed`
-    (which also seeds its initial weights), from the cache when it is there (trained and
-    cached otherwise, also when the cached file is unreadable)."""
+    (which also seeds its initial weights; default $TVAD_SEED, else 0), from the cache when
+    it is there (trained and cached otherwise, also when the cached file is unreadable)."""
+    seed = training_seed(seed)
     spec, path = recipe(task, kind, seed), cache_path(task, kind, seed)
     if path.exists():
         try:

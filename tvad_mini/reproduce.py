@@ -18,100 +18,122 @@ from .analysis import embedding_cost, latent_topology, noise_sensitivity, traini
 from .control import LQR, MPC
 from .evaluate import history_errors, prediction_errors, unaliased_exactness
 from .models import make_model
-from .recipes import pretrained, recipe, recipe_data, recipe_env
+from .recipes import default_seed, pretrained, recipe, recipe_data, recipe_env
 from .settings import check_count
+from .statistics import difference, summary
 from .tables import NAMES
 from .training import TrainConfig, train
 from .envs import make_env
+from .files import atomic_write
 from .trials import cartpole_trials, closed_loop, control_trials, rod_lqr_trials
 
 KINDS = ("ae", "e2c", "ad", "vad")
+SEEDS = (0, 1, 2, 3, 4)                     # the training seeds every table reports over (--quick: one)
 CONTROL = {"steps": 10, "r": 0.1, "mpc_horizon": 10, "seed": 0}
 HORIZONS = (1, 5, 10)
 
 
-def task_models(task: str, quick: bool, progress: bool) -> dict:
-    """The four reference models of `task`; with `quick`, trained for a quarter of the recipe's
-    steps (not cached, not the reference numbers)."""
+def training_seeds(quick: bool) -> tuple[int, ...]:
+    """SEEDS, or with `quick` the one default training seed ($TVAD_SEED, else 0)."""
+    return (default_seed(),) if quick else SEEDS
+
+
+def task_model(task: str, kind: str, seed: int, quick: bool, progress: bool):
+    """The reference model of `task` and `kind` with training seed `seed`; with `quick`,
+    trained for a quarter of the recipe's steps (not cached, not the reference numbers)."""
     if not quick:
-        return {kind: pretrained(task, kind, progress=progress) for kind in KINDS}
-    env, (train_data, _) = recipe_env(task), recipe_data(task)
-    models = {}
-    for kind in KINDS:
-        spec = recipe(task, kind)
-        models[kind] = make_model(kind, env, **spec["config"])
-        config = TrainConfig.make(**spec["train"])
-        train(models[kind], train_data, seed=spec["seed"], progress=progress, config=config,
-              steps=max(1, config.steps // 4))
-    return models
+        return pretrained(task, kind, seed=seed, progress=progress)
+    spec = recipe(task, kind, seed)
+    model = make_model(kind, recipe_env(task), **{"init_seed": seed, **spec["config"]})
+    config = TrainConfig.make(**spec["train"])
+    train(model, recipe_data(task)[0], seed=spec["seed"], progress=progress, config=config,
+          steps=max(1, config.steps // 4))
+    return model
 
 
 def control_row(env, model, starts, goals, controllers=("lqr", "mpc")) -> tuple[dict, dict]:
     """Closed-loop pose errors of `model` from starts to goals with each controller:
-    ({"lqr_mean", "lqr_std", "lqr_success", ...}, {controller: trajectory})."""
-    row, trajectories = {}, {}
+    ({"lqr_mean", "lqr_std", "lqr_success", ..., "_trials": {"lqr_mean": errors (n,),
+    "lqr_success": on goal (n,)}}, {controller: trajectory})."""
+    row, trajectories, trials = {}, {}, {}
     for name in controllers:
         controller = LQR(model, r=CONTROL["r"]) if name == "lqr" else \
             MPC(model, horizon=CONTROL["mpc_horizon"], r=CONTROL["r"])
         result = closed_loop(env, model, controller, starts, goals, CONTROL["steps"], seed=CONTROL["seed"])
         row[f"{name}_mean"], row[f"{name}_std"] = float(result.errors.mean()), float(result.errors.std())
         row[f"{name}_success"] = result.success_rate
+        trials[f"{name}_mean"], trials[f"{name}_success"] = result.errors, (result.errors == 0).astype(float)
         trajectories[name] = result.trajectory
-    return row, trajectories
+    return {**row, "_trials": trials}, trajectories
 
 
-def moving_block(quick: bool = False, progress: bool = True) -> dict:
-    """Table 1 on the 500 test trajectories: LQR (and MPC) pose errors after 10 steps from
-    random starts to unaliased goals; reconstruction and 1/5/10-step prediction errors from
-    embed(x_t) and from the tracker's latent (history); one-step exactness where nothing is
-    aliased; and the ablation with a sensor that sees the whole grid (no aliasing)."""
-    start = time.perf_counter()
+def moving_block_job(kind: str, seed: int, quick: bool, figure: bool, progress: bool = False) -> dict:
+    """One model's Table 1 row (and its full-window twin's): prediction errors from embed(x_t)
+    and from the tracker (history), one-step exactness, LQR and MPC from random starts to
+    unaliased goals. With `figure`, also what moving_block_figures draws ("_figure")."""
     env, full = recipe_env("moving_block"), recipe_env("moving_block_full")
-    models = task_models("moving_block", quick, progress)
-    full_models = task_models("moving_block_full", quick, progress)
-    _, test = recipe_data("moving_block")
-    _, full_test = recipe_data("moving_block_full")
+    model = task_model("moving_block", kind, seed, quick, progress)
+    full_model = task_model("moving_block_full", kind, seed, quick, progress)
+    (train_data, test), (_, full_test) = recipe_data("moving_block"), recipe_data("moving_block_full")
     if quick:
         test, full_test = test[:100], full_test[:100]
     n_trials = 30 if quick else 100
     starts, goals = control_trials(env, n_trials, seed=CONTROL["seed"])
-    full_starts, full_goals = control_trials(full, n_trials, seed=CONTROL["seed"])
-    rows, trajectories = {}, {}
-    for kind in tqdm(KINDS, desc="Table 1", disable=not progress):
-        model = models[kind]
-        errors, history = prediction_errors(model, test), history_errors(model, test)
-        row = {"reconstruction": errors["reconstruction"], **{f"pred_{h}": errors[h] for h in HORIZONS},
-               **{f"history_{h}": history[h] for h in HORIZONS},
-               "unaliased_exact": unaliased_exactness(env, model, test)}
-        control, trajectories[kind] = control_row(env, model, starts, goals)
-        full_control, _ = control_row(full, full_models[kind], full_starts, full_goals, controllers=("lqr",))
-        rows[kind] = {**row, **control, **{f"full_{k}": v for k, v in full_control.items()},
-                      "full_pred_1": prediction_errors(full_models[kind], full_test, (1,))[1]}
-    return {"task": "moving-block", "quick": quick, "n_trials": n_trials, "control": CONTROL,
-            "encoder_floor": aliasing.encoder_floor(test, 1), "rows": rows,
-            "seconds": time.perf_counter() - start, "_models": models, "_trajectories": trajectories,
-            "_goals": goals}
+    errors, history = prediction_errors(model, test), history_errors(model, test)
+    control, trajectories = control_row(env, model, starts, goals)
+    full_control, _ = control_row(full, full_model, *control_trials(full, n_trials, seed=CONTROL["seed"]),
+                                  controllers=("lqr",))
+    row = {"reconstruction": errors["reconstruction"], **{f"pred_{h}": errors[h] for h in HORIZONS},
+           **{f"history_{h}": history[h] for h in HORIZONS}, "unaliased_exact": unaliased_exactness(env, model, test),
+           **control, **{f"full_{k}": v for k, v in full_control.items() if k != "_trials"},
+           "full_pred_1": prediction_errors(full_model, full_test, (1,))[1],
+           "_trials": {**control["_trials"], **{f"full_{k}": v for k, v in full_control["_trials"].items()}}}
+    if figure:
+        row["_figure"] = {"latents": training_latents(model, train_data), "states": trajectories["lqr"]["states"][0],
+                          "goal": goals[0]}
+    return row
+
+
+def moving_block(quick: bool = False, progress: bool = True, jobs: int = 1) -> dict:
+    """Table 1 over the training seeds (SEEDS; one with `quick`): per model and seed the
+    numbers of moving_block_job on the 500 test trajectories and 100 trials (100 and 30 with
+    `quick`, whose models train for a quarter of the steps), and over the seeds their
+    median, mean, range and bootstrap interval. `jobs` > 1 runs that many models at once in
+    worker processes of one torch thread each (the numbers are the same)."""
+    check_count("jobs", jobs)
+    start = time.perf_counter()
+    seeds = training_seeds(quick)
+    todo = [(kind, seed, quick, seed == seeds[0]) for seed in seeds for kind in KINDS]
+    per_seed = {}
+    for (kind, seed, *_), row in zip(todo, run_jobs(moving_block_job, todo, jobs, "Table 1", progress)):
+        per_seed.setdefault(kind, {})[seed] = row
+    _, test = recipe_data("moving_block")
+    return {"task": "moving-block", "quick": quick, "seeds": list(seeds), "n_trials": 30 if quick else 100,
+            "control": CONTROL, "encoder_floor": aliasing.encoder_floor(test[:100] if quick else test, 1),
+            "per_seed": per_seed, "rows": {kind: over_seeds(runs) for kind, runs in per_seed.items()},
+            "differences": contrasts(per_seed, ("lqr_mean", "mpc_mean")), "seconds": time.perf_counter() - start}
 
 
 def moving_block_figures(results: dict, out: Path) -> list[Path]:
-    """The latent spaces of the four models with the colour key of the states, and the first
-    LQR trial of every model."""
+    """The latent spaces of the four models (first training seed) with the colour key of the
+    states, and the first LQR trial of every model."""
     env, (train_data, _) = recipe_env("moving_block"), recipe_data("moving_block")
-    states = train_data.states.reshape(-1, 2)
+    states, seed = train_data.states.reshape(-1, 2), results["seeds"][0]
+    drawn = {kind: runs[seed]["_figure"] for kind, runs in results["per_seed"].items()}
     fig, axes = plt.subplots(1, 5, figsize=(17, 3.6), width_ratios=(1, 1, 1, 1, 0.7))
-    for ax, (kind, model) in zip(axes, results["_models"].items()):
-        viz.plot_latent_space(training_latents(model, train_data), states, env, ax=ax,
-                              title=f"{NAMES[kind]}: training latents")
+    for ax, (kind, figure) in zip(axes, drawn.items()):
+        viz.plot_latent_space(figure["latents"], states, env, ax=ax, title=f"{NAMES[kind]}: training latents")
     viz.draw_colour_key(env, ax=axes[-1])
     fig.tight_layout()
     paths = [out / "moving_block_latents.png"]
     fig.savefig(paths[-1], dpi=80)
     fig, axes = plt.subplots(1, 4, figsize=(15, 3.8))
-    for ax, kind in zip(axes, results["_models"]):
-        viz.plot_controlled_trajectory(env, results["_trajectories"][kind]["lqr"], 0, results["_goals"][0], ax=ax,
+    for ax, (kind, figure) in zip(axes, drawn.items()):
+        viz.plot_controlled_trajectory(env, {"states": figure["states"][None]}, 0, figure["goal"], ax=ax,
                                        title=f"{NAMES[kind]} + LQR, trial 0")
     axes[0].legend(fontsize=7, loc="best")
-    fig.suptitle("The first of the Table 1 trials: the block's path from its start to an unaliased goal")
+    fig.suptitle(f"The first of the Table 1 trials (training seed {seed}): the block's path from its start to an "
+                 "unaliased goal")
     fig.tight_layout()
     paths.append(out / "moving_block_control.png")
     fig.savefig(paths[-1], dpi=80)
@@ -121,13 +143,15 @@ def moving_block_figures(results: dict, out: Path) -> list[Path]:
 
 def latent_analysis(quick: bool = False, progress: bool = True) -> dict:
     """Fig. B.4 topology scores, Table 5 (noise sensitivity, AD vs VAD) and Table 4 (embedding
-    cost, encoder vs decoder-only) on the moving-block models."""
+    cost, encoder vs decoder-only) on the moving-block models of the default training seed
+    ($TVAD_SEED, else 0)."""
     start = time.perf_counter()
-    models = task_models("moving_block", quick, progress)
+    seed = default_seed()
+    models = {kind: task_model("moving_block", kind, seed, quick, progress) for kind in KINDS}
     train_data, test = recipe_data("moving_block")
     decoder_only = {kind: models[kind] for kind in ("ad", "vad")}
     observations = test.obs.reshape(-1, *models["ae"].obs_shape)
-    return {"task": "latent-analysis", "quick": quick,
+    return {"task": "latent-analysis", "quick": quick, "seed": seed,
             "topology": latent_topology(models, train_data, n_points=500 if quick else 1500),
             "noise": noise_sensitivity(decoder_only, n_entries=100 if quick else 500),
             "embedding": embedding_cost({"ae": models["ae"], **decoder_only}, observations,
@@ -161,20 +185,21 @@ def latent_figures(results: dict, out: Path) -> list[Path]:
 
 ROD_CONTROL = {"steps": 20, "r": 0.1, "n_trials": 50, "seed": 0}
 ROD_DIAMETERS = (20.0, 15.0, 30.0)          # mm: the training rod, then the two unseen ones
-ROD_SEEDS = (0, 1, 2)
 ROD_TEST_TRAJECTORIES = 100                 # of the 500 test trajectories, for the prediction errors
 SENSORS = ("bubbles", "gelslim")
 
 
 def rod_model(model, sensor: str, test) -> dict:
     """One trained model's numbers: prediction errors on `test`, and for every rod the mean
-    and std of the final pose and imprint errors."""
+    and std of the final pose and imprint errors (and, under "_trials", each trial's)."""
     errors = prediction_errors(model, test)
-    row = {"reconstruction": errors["reconstruction"], **{f"pred_{h}": errors[h] for h in HORIZONS}}
+    row = {"reconstruction": errors["reconstruction"], **{f"pred_{h}": errors[h] for h in HORIZONS}, "_trials": {}}
     for diameter in ROD_DIAMETERS:
         trial = rod_lqr_trials(model, sensor, diameter, **ROD_CONTROL)
         for key in ("pose", "imprint"):
-            row[f"{key}_{diameter:g}_mean"], row[f"{key}_{diameter:g}_std"] = float(trial[key].mean()), float(trial[key].std())
+            name = f"{key}_{diameter:g}"
+            row[f"{name}_mean"], row[f"{name}_std"] = float(trial[key].mean()), float(trial[key].std())
+            row["_trials"][f"{name}_mean"] = trial[key]
     return row
 
 
@@ -203,29 +228,51 @@ def by_seed(todo: list, rows: list) -> dict:
     return out
 
 
+def seed_values(runs: dict, key: str) -> np.ndarray:
+    """One number of the rows {seed: row} as (S, n): each seed's trials where the row keeps
+    them under "_trials", else its one number (n = 1)."""
+    return np.array([run.get("_trials", {}).get(key, [run[key]]) for run in runs.values()], dtype=float)
+
+
 def over_seeds(runs: dict) -> dict:
-    """{seed: row} -> {"median", "min", "max": {key: statistic over the seeds}} of the rows'
-    public numbers (keys not starting with "_")."""
-    first = next(iter(runs.values()))
-    values = {key: np.array([run[key] for run in runs.values()], dtype=float) for key in first if not key.startswith("_")}
-    return {stat: {key: float(f(v)) for key, v in values.items()}
-            for stat, f in (("median", np.median), ("min", np.min), ("max", np.max))}
+    """{seed: row} -> {"median", "mean", "min", "max", "low", "high": {key: statistic}} for
+    the rows' public numbers (keys not starting with "_"): statistics.summary over the seeds
+    and, where the rows keep them, their trials."""
+    keys = [key for key in next(iter(runs.values())) if not key.startswith("_")]
+    out = {stat: {} for stat in ("median", "mean", "min", "max", "low", "high")}
+    for key in keys:
+        values = seed_values(runs, key)
+        stats = summary(values) if np.isfinite(values).all() else dict.fromkeys(out, float("nan"))
+        for stat, value in stats.items():
+            out[stat][key] = value
+    return out
+
+
+def contrasts(per_method: dict, keys, reference: str = "vad") -> dict:
+    """{key: {method: statistics.difference(reference, method)}} for the methods {method:
+    {seed: row}} other than `reference` (absent when it is not among them)."""
+    if reference not in per_method:
+        return {}
+    return {key: {method: difference(seed_values(per_method[reference], key), seed_values(runs, key))
+                  for method, runs in per_method.items() if method != reference} for key in keys}
 
 
 def rod(quick: bool = False, progress: bool = True, jobs: int = 1) -> dict:
-    """Tables 2 and 6 for both sensors: the four models trained on the 20 mm rod with seeds
-    0, 1, 2 (seed 0 with `quick`), evaluated on rods of 20, 15 and 30 mm. Every number per
-    seed, and per model its median over the seeds ("median") and their range ("min", "max").
+    """Tables 2 and 6 for both sensors: the four models trained on the 20 mm rod with the
+    training seeds SEEDS (one with `quick`), evaluated on rods of 20, 15 and 30 mm. Every
+    number per seed, and per model its statistics over the seeds and trials (over_seeds).
     `jobs` > 1 trains and measures that many models at once, in worker processes of one torch
     thread each (the numbers are the same)."""
     check_count("jobs", jobs)
     start = time.perf_counter()
-    seeds = ROD_SEEDS[:1] if quick else ROD_SEEDS
-    todo = [(sensor, kind, seed) for seed in seeds for sensor in SENSORS for kind in KINDS]   # seed 0 first
+    seeds = training_seeds(quick)
+    todo = [(sensor, kind, seed) for seed in seeds for sensor in SENSORS for kind in KINDS]   # first seed first
     per_seed = by_seed(todo, run_jobs(rod_job, todo, jobs, "Tables 2 and 6", progress))
-    summary = {sensor: {kind: over_seeds(runs) for kind, runs in rows.items()} for sensor, rows in per_seed.items()}
+    summary_rows = {sensor: {kind: over_seeds(runs) for kind, runs in rows.items()} for sensor, rows in per_seed.items()}
+    keys = [f"pose_{d:g}_mean" for d in ROD_DIAMETERS]
     return {"task": "rod", "quick": quick, "seeds": list(seeds), "control": ROD_CONTROL,
-            "diameters": list(ROD_DIAMETERS), "per_seed": per_seed, "rows": summary,
+            "diameters": list(ROD_DIAMETERS), "per_seed": per_seed, "rows": summary_rows,
+            "differences": {sensor: contrasts(rows, keys) for sensor, rows in per_seed.items()},
             "seconds": time.perf_counter() - start}
 
 
@@ -237,12 +284,13 @@ CARTPOLE_REFERENCES = {"oracle": {"controller": "oracle"}, "none": {"controller"
 
 
 def cartpole_row(result) -> dict:
-    """Table 3's numbers from a CartpoleResult: steps survived (mean, std), the mean over
-    trials of each trial's mean |pole angle| (rad), and how the trials ended."""
+    """Table 3's numbers from a CartpoleResult: steps survived (mean, std; each trial's under
+    "_trials"), the mean over trials of each trial's mean |pole angle| (rad), and how the
+    trials ended."""
     ended = [reason or "cap" for reason in result.reasons]
     return {"steps_mean": float(result.steps.mean()), "steps_std": float(result.steps.std()),
             "angle": float(np.nanmean(result.mean_angles)) if np.isfinite(result.mean_angles).any() else float("nan"),
-            **{why: ended.count(why) for why in ("slip", "drop", "cap")}, "_result": result}
+            **{why: ended.count(why) for why in ("slip", "drop", "cap")}, "_trials": {"steps_mean": result.steps}}
 
 
 def cartpole_job(sensor: str, method: str, seed, protocol: dict, progress: bool = False) -> dict:
@@ -254,25 +302,25 @@ def cartpole_job(sensor: str, method: str, seed, protocol: dict, progress: bool 
     return cartpole_row(cartpole_trials(env, **options, **protocol))
 
 
-def cartpole(quick: bool = False, progress: bool = True, jobs: int = 1, protocol: dict | None = None,
-             seeds=None) -> dict:
-    """Table 3 for both sensors: the tactile cartpole with the rod world's four models (training
-    seeds 0, 1, 2; seed 0 with `quick`) as the low level, and the references: the true pose
-    ("oracle"), the true pose with Gaussian noise of std CARTPOLE_NOISE ("noisy oracle"), no
-    correction ("none"). `quick`: 5 trials of at most 50 steps instead of 20 of at most 200.
-    `protocol` (cartpole_trials' n_trials, max_steps, seed) and `seeds` replace these choices.
-    Every row per seed, and per method its median over the seeds and their range; `jobs` > 1
-    runs that many rows at once in worker processes (the numbers are the same)."""
+def cartpole(quick: bool = False, progress: bool = True, jobs: int = 1) -> dict:
+    """Table 3 for both sensors: the tactile cartpole with the rod world's four models (the
+    training seeds SEEDS, one with `quick`) as the low level, and the references: the true
+    pose ("oracle"), the true pose with Gaussian noise of std CARTPOLE_NOISE ("noisy
+    oracle"), no correction ("none"). `quick`: 5 trials of at most 50 steps instead of 20 of
+    at most 200. Every row per seed, and per method its statistics over the seeds and trials
+    (over_seeds); `jobs` > 1 runs that many rows at once in worker processes (the numbers are
+    the same)."""
     check_count("jobs", jobs)
     start = time.perf_counter()
-    protocol = protocol or (CARTPOLE_QUICK if quick else CARTPOLE)
-    seeds = tuple(seeds) if seeds is not None else ROD_SEEDS[:1] if quick else ROD_SEEDS
+    protocol, seeds = CARTPOLE_QUICK if quick else CARTPOLE, training_seeds(quick)
     todo = [(sensor, method, seed, protocol) for seed in seeds for sensor in SENSORS for method in KINDS]
     todo += [(sensor, method, None, protocol) for sensor in SENSORS for method in CARTPOLE_REFERENCES]
     per_seed = by_seed(todo, run_jobs(cartpole_job, todo, jobs, "Table 3", progress))
-    summary = {sensor: {method: over_seeds(runs) for method, runs in rows.items()} for sensor, rows in per_seed.items()}
+    rows = {sensor: {method: over_seeds(runs) for method, runs in methods.items()} for sensor, methods in per_seed.items()}
     return {"task": "cartpole", "quick": quick, "seeds": list(seeds), "protocol": protocol, "noise": CARTPOLE_NOISE,
-            "per_seed": per_seed, "rows": summary, "seconds": time.perf_counter() - start}
+            "per_seed": per_seed, "rows": rows,
+            "differences": {sensor: contrasts(methods, ("steps_mean",)) for sensor, methods in per_seed.items()},
+            "seconds": time.perf_counter() - start}
 
 
 def public(value):
@@ -291,14 +339,35 @@ TASKS = {"moving-block": (moving_block, tables.table1, moving_block_figures),
 PARALLEL = [task for task, (measure, _, _) in TASKS.items() if "jobs" in inspect.signature(measure).parameters]
 
 
-def run(task: str, quick: bool, out, json_path, progress: bool = True, jobs: int = 1) -> dict:
-    """Run a task, print its tables, write figures to `out` and the numbers to `json_path`;
-    `jobs` > 1 (tasks that train many models: rod) runs that many models at once."""
+def check_outputs(out, json_path) -> None:
+    """ValueError naming the argument, before any work, when a folder for figures or a JSON
+    file could not be written where asked."""
+    if out is not None and Path(out).exists() and not Path(out).is_dir():
+        raise ValueError(f"--out must be a folder for the figures, but {out} is a file")
+    if json_path is not None:
+        path = Path(json_path)
+        if path.is_dir():
+            raise ValueError(f"--json must be a file name, but {json_path} is a folder")
+        if not path.parent.is_dir():
+            raise ValueError(f"--json: the folder {path.parent} of {json_path} does not exist")
+
+
+def check_run(task: str, out, json_path, jobs: int) -> None:
+    """ValueError naming the argument when `run` could not do what it is asked."""
     if task not in TASKS:
         raise ValueError(f"unknown task {task!r}; expected one of {sorted(TASKS)}")
-    measure, markdown, figures = TASKS[task]
+    check_count("jobs", jobs)
     if jobs != 1 and task not in PARALLEL:
         raise ValueError(f"jobs: task {task!r} runs in one process; only {PARALLEL} take jobs > 1")
+    check_outputs(out, json_path)
+
+
+def run(task: str, quick: bool, out, json_path, progress: bool = True, jobs: int = 1) -> dict:
+    """Run a task, print its tables, write figures to `out` and the numbers to `json_path`;
+    `jobs` > 1 (tasks that train many models) runs that many models at once. Every argument is
+    checked before any work starts (check_run)."""
+    check_run(task, out, json_path, jobs)
+    measure, markdown, figures = TASKS[task]
     results = measure(quick=quick, progress=progress, **({"jobs": jobs} if jobs != 1 else {}))
     print(markdown(results))
     if out is not None and figures is not None:
@@ -308,7 +377,8 @@ def run(task: str, quick: bool, out, json_path, progress: bool = True, jobs: int
         for path in figures(results, out):
             print(f"wrote {path}")
     if json_path is not None:
-        Path(json_path).write_text(json.dumps(public(results), indent=2))
+        with atomic_write(json_path, "w") as file:
+            json.dump(public(results), file, indent=2)
         print(f"wrote {json_path}")
     print(f"took {results['seconds']:.0f} s")
     return results

@@ -37,39 +37,79 @@ def beside(ours: str, paper: str | None) -> str:
     return ours if paper is None else f"{ours} ({paper})"
 
 
+def spread(stats: dict, key: str, fmt) -> str:
+    """One cell over the training seeds (reproduce.over_seeds' statistics): "median · mean
+    [low, high]", the bootstrap 95% interval of the mean in brackets; "value [low, high]"
+    where median and mean agree (one seed), and the value alone where the interval is one
+    point (one seed, no trials)."""
+    median, mean, low, high = (fmt(stats[stat][key]) for stat in ("median", "mean", "low", "high"))
+    middle = median if median == mean else f"{median} · {mean}"
+    return middle if low == high == mean else f"{middle} [{low}, {high}]"
+
+
+def seeds_note(results: dict) -> str:
+    """How to read the cells of a table over the training seeds."""
+    return (f"Each cell over the training seeds {results['seeds']}: median · mean [bootstrap 95% interval of the "
+            "mean, resampling seeds and trials], the paper's number in brackets.")
+
+
+def differences_table(differences: dict, fmt, unit: str, reference: str = "vad") -> str:
+    """{key: {method: statistics.difference}} as a table: per key the difference of the
+    reference method's mean from each other method's, its bootstrap 95% interval, and whether
+    that interval leaves out 0 ("clear") or not ("within the noise")."""
+    methods = list(next(iter(differences.values())))
+    lines = ["| " + " | ".join(["", *(f"{NAMES[reference]} - {NAMES.get(m, m)} [{unit}]" for m in methods)]) + " |",
+             "|---" * (1 + len(methods)) + "|"]
+    for key, row in differences.items():
+        cells = [f"{fmt(d['difference'])} [{fmt(d['low'])}, {fmt(d['high'])}]: "
+                 f"{'clear' if d['clear'] else 'within the noise'}" for d in row.values()]
+        lines.append(f"| {key} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def table1(results: dict) -> str:
-    """Table 1 in the paper's layout with the paper's numbers in brackets, then the columns the
-    paper does not have: errors from the tracker's latent (history), one-step exactness where
-    nothing is aliased, MPC, and the ablation with a sensor that sees the whole grid."""
+    """Table 1 in the paper's layout with the paper's numbers in brackets, each cell over the
+    training seeds (spread), then the columns the paper does not have (medians over the
+    seeds): errors from the tracker's latent (history), one-step exactness where nothing is
+    aliased, MPC, the ablation with a sensor that sees the whole grid, and which differences
+    between VAD and the others are outside the noise of seeds and trials."""
     rows = results["rows"]
     paper = {kind: PAPER_TABLE1.get(kind, {}) for kind in rows}
+    two = "{:.2f}".format
 
     def cell(kind, key, fmt):
         value = paper[kind].get(key)
-        return beside(fmt(rows[kind][key]), None if value is None else fmt(value))
+        return beside(spread(rows[kind], key, fmt), None if value is None else fmt(value))
 
-    lines = ["Ours (paper):", "",
+    lines = [seeds_note(results), "",
              "| Method | LQR Pose Error Mean | LQR Std | Reconstruction Error | Prediction Error 1 step "
              "| 5 step | 10 step |", "|---|---|---|---|---|---|---|"]
     for kind in rows:
-        lines.append(f"| {NAMES[kind]} | {cell(kind, 'lqr_mean', '{:.2f}'.format)} | {cell(kind, 'lqr_std', '{:.2f}'.format)} "
+        lines.append(f"| {NAMES[kind]} | {cell(kind, 'lqr_mean', two)} | {cell(kind, 'lqr_std', two)} "
                      f"| {cell(kind, 'reconstruction', '{:.2e}'.format)} | {cell(kind, 'pred_1', milli)} "
                      f"| {cell(kind, 'pred_5', milli)} | {cell(kind, 'pred_10', milli)} |")
-    lines += ["", "| Method | Prediction with history 1 step | 5 step | 10 step | one step exact, unaliased x_t "
+    median = {kind: stats["median"] for kind, stats in rows.items()}
+    lines += ["", "Medians over the seeds:", "",
+              "| Method | Prediction with history 1 step | 5 step | 10 step | one step exact, unaliased x_t "
               "| LQR on goal | MPC Pose Error Mean | MPC Std | MPC on goal |", "|---|---|---|---|---|---|---|---|---|"]
-    for kind, r in rows.items():
+    for kind, r in median.items():
         lines.append(f"| {NAMES[kind]} | {milli(r['history_1'])} | {milli(r['history_5'])} | {milli(r['history_10'])} "
                      f"| {r['unaliased_exact']:.1%} | {r['lqr_success']:.0%} | {r['mpc_mean']:.2f} | {r['mpc_std']:.2f} "
                      f"| {r['mpc_success']:.0%} |")
-    lines += ["", "Ablation: the same recipes trained for a sensor that sees the whole 20 x 20 grid (no two states alike):", "",
+    lines += ["", "Ablation: the same recipes trained for a sensor that sees the whole 20 x 20 grid (no two states alike; "
+              "medians over the seeds):", "",
               "| Method | LQR Pose Error Mean, 12 x 8 window | on goal | full window | on goal | Prediction Error 1 step, "
               "full window |", "|---|---|---|---|---|---|"]
-    for kind, r in rows.items():
+    for kind, r in median.items():
         lines.append(f"| {NAMES[kind]} | {r['lqr_mean']:.2f} | {r['lqr_success']:.0%} | {r['full_lqr_mean']:.2f} "
                      f"| {r['full_lqr_success']:.0%} | {milli(r['full_pred_1'])} |")
+    if results.get("differences"):
+        lines += ["", "Differences of the mean pose error [cells], VAD against each other model:", "",
+                  differences_table({{"lqr_mean": "LQR", "mpc_mean": "MPC"}[k]: v for k, v in results["differences"].items()},
+                                    two, "cells")]
     lines.append(f"\nPose errors in cells (Manhattan) after {results['control']['steps']} steps over "
-                 f"{results['n_trials']} trials; errors are per-pixel MSE on the test trajectories; the encoder floor "
-                 f"(the smallest 1-step error from x_t alone) is {milli(results['encoder_floor'])}.")
+                 f"{results['n_trials']} trials per seed; errors are per-pixel MSE on the test trajectories; the encoder "
+                 f"floor (the smallest 1-step error from x_t alone) is {milli(results['encoder_floor'])}.")
     return "\n".join(lines)
 
 
@@ -163,9 +203,9 @@ PAPER_TABLE6 = {
 
 
 def rod_table(results: dict, sensor: str, metric: str, paper: dict, fmt) -> str:
-    """Table 2 (metric "pose") or Table 6 ("imprint") for one sensor: per rod the median over
-    seeds of each model's mean and std, with the paper's numbers in brackets, and the range of
-    the means over the seeds."""
+    """Table 2 (metric "pose") or Table 6 ("imprint") for one sensor: per rod each model's mean
+    over the seeds (spread) and the median std, with the paper's numbers in brackets, and the
+    range of the means over the seeds."""
     diameters = results["diameters"]
     head = "| Method | " + " | ".join(f"{d:g} mm{' (train)' if i == 0 else ''} Mean | Std | Means, min to max over seeds"
                                        for i, d in enumerate(diameters)) + " |"
@@ -173,28 +213,32 @@ def rod_table(results: dict, sensor: str, metric: str, paper: dict, fmt) -> str:
     for kind, stats in results["rows"][sensor].items():
         cells = []
         for d in diameters:
-            mean, std = (stats["median"][f"{metric}_{d:g}_{s}"] for s in ("mean", "std"))
+            key = f"{metric}_{d:g}_mean"
             p_mean, p_std = paper[sensor][kind][int(d)]
-            low, high = (stats[s][f"{metric}_{d:g}_mean"] for s in ("min", "max"))
-            cells += [f"{fmt(mean)} ({p_mean:g})", f"{fmt(std)} ({p_std:g})", f"{fmt(low)} to {fmt(high)}"]
+            cells += [f"{spread(stats, key, fmt)} ({p_mean:g})", f"{fmt(stats['median'][f'{metric}_{d:g}_std'])} ({p_std:g})",
+                      f"{fmt(stats['min'][key])} to {fmt(stats['max'][key])}"]
         lines.append(f"| {NAMES[kind]} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
 def rod_tables(results: dict) -> str:
-    """`reproduce rod`: Tables 2 and 6 and the prediction errors, for each sensor."""
-    seeds, control = results["seeds"], results["control"]
-    parts = [f"Ours (paper). Medians over the training seeds {seeds} of the mean and std over "
-             f"{control['n_trials']} trials of {control['steps']} LQR steps from random starts to the goal pose "
-             "(paper: 20 trials); models trained on the 20 mm rod only."]
+    """`reproduce rod`: Tables 2 and 6, which pose differences are outside the noise, and the
+    prediction errors, for each sensor."""
+    control = results["control"]
+    two = "{:.2f}".format
+    parts = [f"Ours (paper). {seeds_note(results)} Means over {control['n_trials']} trials of {control['steps']} LQR "
+             "steps from random starts to the goal pose (paper: 20 trials); models trained on the 20 mm rod only."]
     for sensor in results["rows"]:
         rows = results["rows"][sensor]
         parts += [f"## Table 2, {sensor}: final pose error [mm]",
-                  rod_table(results, sensor, "pose", PAPER_TABLE2, "{:.2f}".format),
+                  rod_table(results, sensor, "pose", PAPER_TABLE2, two),
                   f"## Table 6, {sensor}: final imprint error (per-pixel MSE to the goal imprint; paper: "
                   f"{'1e-6 m' if sensor == 'bubbles' else 'image difference'} on the real sensor)",
-                  rod_table(results, sensor, "imprint", PAPER_TABLE6, sci),
-                  f"## Prediction errors, {sensor} (20 mm rod, test trajectories; medians over seeds)",
+                  rod_table(results, sensor, "imprint", PAPER_TABLE6, sci)]
+        if results.get("differences", {}).get(sensor):
+            named = {f"{key.split('_')[1]} mm rod": row for key, row in results["differences"][sensor].items()}
+            parts += [f"## Table 2, {sensor}: VAD's mean pose error against each other model's", differences_table(named, two, "mm")]
+        parts += [f"## Prediction errors, {sensor} (20 mm rod, test trajectories; medians over seeds)",
                   error_table({kind: {"reconstruction": r["median"]["reconstruction"],
                                       **{h: r["median"][f"pred_{h}"] for h in (1, 5, 10)}}
                                for kind, r in rows.items()})]
@@ -209,23 +253,29 @@ REFERENCE_NAMES = {"oracle": "oracle (true pose)", "noisy oracle": "oracle, nois
 
 def table3(results: dict) -> str:
     """`reproduce cartpole`: Table 3 for each sensor, the paper's numbers in brackets: per
-    method the median over the training seeds, and the range of the mean steps over them."""
+    method the steps and angle over the training seeds (spread), the median std, the range of
+    the mean steps over the seeds, and which differences of VAD's steps are outside the noise."""
     protocol = results["protocol"]
-    parts = [f"Ours (paper). {protocol['n_trials']} trials (paper: 20) of at most {protocol['max_steps']} steps; "
-             f"low level: the rod world's models with latent LQR (training seeds {results['seeds']}; medians over them), "
-             f"or a reference; the noisy oracle sees the pose with Gaussian noise of std {results['noise']} (mm, mm, rad)."]
-    spread = len(results["seeds"]) > 1
+    parts = [f"Ours (paper). {protocol['n_trials']} trials (paper: 20) of at most {protocol['max_steps']} steps per seed; "
+             f"low level: the rod world's models with latent LQR, or a reference; the noisy oracle sees the pose with "
+             f"Gaussian noise of std {results['noise']} (mm, mm, rad). {seeds_note(results)}"]
+    spread_column = len(results["seeds"]) > 1
     for sensor, rows in results["rows"].items():
         head = ["Method", "Steps Mean", "Std", "Rod angle error [rad]"]
-        head += ["Steps Mean, min to max over seeds"] * spread + ["ended: slip / drop / cap"]
+        head += ["Steps Mean, min to max over seeds"] * spread_column + ["ended: slip / drop / cap (median)"]
         lines = [f"## Table 3, {sensor}", "| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
         for method, stats in rows.items():
             row, paper = stats["median"], PAPER_TABLE3.get(method, (None, None, None))
-            ours = (f"{row['steps_mean']:.2f}", f"{row['steps_std']:.2f}", f"{row['angle']:.4f}")
+            ours = (spread(stats, "steps_mean", "{:.2f}".format), f"{row['steps_std']:.2f}",
+                    spread(stats, "angle", "{:.4f}".format))
             cells = [NAMES.get(method) or REFERENCE_NAMES[method]]
-            cells += [beside(value, reference) for value, reference in zip(ours, paper)]
-            cells += [f"{stats['min']['steps_mean']:.2f} to {stats['max']['steps_mean']:.2f}"] * spread
+            cells += [beside(value, None if reference is None else f"{reference:g}") for value, reference in zip(ours, paper)]
+            cells += [f"{stats['min']['steps_mean']:.2f} to {stats['max']['steps_mean']:.2f}"] * spread_column
             cells += [" / ".join(f"{row[why]:g}" for why in ("slip", "drop", "cap"))]
             lines.append("| " + " | ".join(cells) + " |")
         parts.append("\n".join(lines))
+        if results.get("differences", {}).get(sensor):
+            parts += [f"## Table 3, {sensor}: VAD's mean steps against each other low level's",
+                      differences_table({"steps survived": results["differences"][sensor]["steps_mean"]},
+                                        "{:.1f}".format, "steps")]
     return "\n\n".join(parts)
