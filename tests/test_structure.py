@@ -115,3 +115,21 @@ def test_public_names_survive_importing_every_module():
         importlib.import_module(name)
     for name in tv._EXPORTS:
         assert not isinstance(getattr(tv, name), types.ModuleType), name
+
+
+def test_no_tab_or_other_control_character_in_course_text():
+    r"""A TAB in a notebook's "$\theta$" (a Python string without r) renders as "heta": no
+    control character but the newline in any notebook cell, nor in a string literal of the
+    library (but the escape that starts a terminal colour)."""
+    import json
+    import re
+    control = re.compile(r"[\x00-\x09\x0b-\x1f\x7f]")
+    root = Path(tv.__file__).resolve().parent.parent
+    for folder in ("notebooks", "solutions", "exercises"):
+        for path in sorted((root / folder).glob("*.ipynb")):
+            for i, cell in enumerate(json.loads(path.read_text())["cells"]):
+                assert not control.search("".join(cell["source"])), f"{path.name} cell {i}"
+    for path in sorted((root / "tvad_mini").rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Constant) and isinstance(node.value, str):
+                assert not control.search(re.sub(r"\n|\x1b\[[0-9;]*m", "", node.value)), f"{path.name} line {node.lineno}"

@@ -25,7 +25,7 @@ from .tables import NAMES
 from .training import TrainConfig, train
 from .envs import make_env
 from .files import atomic_write
-from .trials import cartpole_trials, closed_loop, control_trials, rod_lqr_trials
+from .trials import CARTPOLE_NOISE, CARTPOLE_REFERENCES, cartpole_trials, closed_loop, control_trials, rod_lqr_trials
 
 KINDS = ("ae", "e2c", "ad", "vad")
 SEEDS = (0, 1, 2, 3, 4)                     # the training seeds every table reports over (--quick: one)
@@ -278,9 +278,6 @@ def rod(quick: bool = False, progress: bool = True, jobs: int = 1) -> dict:
 
 CARTPOLE = {"n_trials": 20, "max_steps": 200, "seed": 0}     # Table 3: 20 trials (paper), capped at 200 steps
 CARTPOLE_QUICK = {"n_trials": 5, "max_steps": 50, "seed": 0}
-CARTPOLE_NOISE = (2.0, 5.0, 0.1)            # mm, mm, rad: the noisy oracle's pose error (std)
-CARTPOLE_REFERENCES = {"oracle": {"controller": "oracle"}, "none": {"controller": "none"},
-                       "noisy oracle": {"controller": "oracle", "pose_noise": CARTPOLE_NOISE}}
 
 
 def cartpole_row(result) -> dict:
@@ -289,7 +286,7 @@ def cartpole_row(result) -> dict:
     trials ended."""
     ended = [reason or "cap" for reason in result.reasons]
     return {"steps_mean": float(result.steps.mean()), "steps_std": float(result.steps.std()),
-            "angle": float(np.nanmean(result.mean_angles)) if np.isfinite(result.mean_angles).any() else float("nan"),
+            "angle": result.angle_error,
             **{why: ended.count(why) for why in ("slip", "drop", "cap")}, "_trials": {"steps_mean": result.steps}}
 
 

@@ -279,3 +279,15 @@ def table3(results: dict) -> str:
                       differences_table({"steps survived": results["differences"][sensor]["steps_mean"]},
                                         "{:.1f}".format, "steps")]
     return "\n\n".join(parts)
+
+
+def cartpole_table(results: dict) -> str:
+    """Cartpole trials of one training seed: {low level name: CartpoleResult} -> a Markdown
+    table of the steps survived (mean, std), the rod angle error and how the trials ended."""
+    lines = ["| low level | steps survived, mean | std | rod angle error [rad] | ended: slip / drop / cap |",
+             "|---|---|---|---|---|"]
+    for name, result in results.items():
+        ended = [reason or "cap" for reason in result.reasons]
+        lines.append(f"| {REFERENCE_NAMES.get(name, name)} | {result.steps.mean():.1f} | {result.steps.std():.1f} | "
+                     f"{result.angle_error:.4f} | " + " / ".join(str(ended.count(why)) for why in ("slip", "drop", "cap")) + " |")
+    return "\n".join(lines)

@@ -128,9 +128,24 @@ class CartpoleResult:
         survived = np.isfinite(self.angles)
         return np.where(survived.any(1), np.nansum(self.angles, 1) / np.maximum(survived.sum(1), 1), np.nan)
 
+    @property
+    def angle_error(self) -> float:
+        """Table 3's rod angle error: the mean over trials of mean_angles, rad (NaN if no trial
+        survived a step)."""
+        finite = np.isfinite(self.mean_angles)
+        return float(self.mean_angles[finite].mean()) if finite.any() else float("nan")
+
     def alive(self, t: int) -> float:
         """Fraction of the trials that survived t steps or more."""
         return float(np.mean(self.steps >= t))
+
+
+# The references every learned low level is measured against (Table 3): the true pose, the true
+# pose seen with Gaussian noise of std (2 mm, 5 mm, 0.1 rad), and no correction at all.
+CARTPOLE_NOISE = (2.0, 5.0, 0.1)
+CARTPOLE_REFERENCES = {"oracle": {"controller": "oracle"},
+                       "noisy oracle": {"controller": "oracle", "pose_noise": CARTPOLE_NOISE},
+                       "none": {"controller": "none"}}
 
 
 class CartpolePolicy:
