@@ -28,7 +28,6 @@ import tvad_mini as tv
 from tvad_mini.aliasing import aliased_in_world, history_oracle_hits
 from tvad_mini.envs.moving_block import MovingBlock
 from tvad_mini.evaluate import history_errors, tracking_hits, true_state_hits, unaliased_exactness
-from tvad_mini.models.search import SearchConfig
 from tvad_mini.recipes import recipe_data
 from tvad_mini.tables import NAMES
 from tvad_mini.tracking import LatentTracker
@@ -45,7 +44,7 @@ class EdgelessBlock(MovingBlock):
         return super().observe(np.clip(np.asarray(states), 0, self.state_high))
 
 
-TRACKERS = {"default": {}, "full search": {"n_candidates": 64, "search": SearchConfig(), "update_steps": 40,
+TRACKERS = {"default": {}, "full search": {"n_candidates": 64, "start_tol": 0.0, "update_steps": 40,
                                            "update_tol": 0.0}}
 
 
@@ -77,8 +76,8 @@ def speed(env, test) -> None:
         model = tv.pretrained("moving_block", kind)
         for name, options in TRACKERS.items():
             seconds, update = track_all(model, test, options), batch1_update(model, test, options)
-            hits = tracking_hits(env, model, test, **options)[0].mean()
-            history = history_errors(model, test, horizons=(1,), **options)[1]
+            hits = tracking_hits(env, model, test, tracker=tv.TrackerConfig(**options))[0].mean()
+            history = history_errors(model, test, horizons=(1,), tracker=tv.TrackerConfig(**options))[1]
             print(f"{NAMES[kind]:>10} {name:>11}: 500 x 20 steps in {seconds:5.1f} s (target <= 30 s), batch-1 update "
                   f"{1e3 * update:5.1f} ms (target <= 10 ms); aliased-start accuracy {hits:.3f}, 1-step error with "
                   f"history {1e3 * history:.2f}e-3")
@@ -94,7 +93,7 @@ def main() -> None:
     for kind in ["vad", "ad", "ae", "e2c"]:
         model = tv.pretrained("moving_block", kind)
         start = time.perf_counter()
-        hits, _ = tracking_hits(env, model, test, n_actions=3, seed=0)
+        hits, _ = tracking_hits(env, model, test, n_actions=3)
         line = f"{NAMES[kind]:>10}: tracking accuracy {hits.mean():.3f}  ({time.perf_counter() - start:5.2f} s)"
         if model.decoder_only:
             line += f"; told the true state {np.nanmean(true_state_hits(model, train, test, index)):.3f}"

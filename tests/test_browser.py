@@ -442,11 +442,11 @@ PROBE = [
     # two explorers that redraw, and one whose figure never changes
     "from tvad_mini import widgets\nwidgets.aliasing_explorer(env)",
     # (its slider has one value: the interaction takes the toggle buttons)
-    "from tvad_mini.viz import draw_block_world\nmode, one, shown = W.ToggleButtons(options=[1, 5]), W.IntSlider(0, 0, 0), W.Output()\n"
-    "scene = lambda: draw_block_world(env, [mode.value, 1]).figure\nmode.observe(lambda _: widgets.redraw_into(shown, scene), 'value')\n"
+    "mode, one, shown = W.ToggleButtons(options=[1, 5]), W.IntSlider(0, 0, 0), W.Output()\n"
+    "scene = lambda: env.draw([mode.value, 1]).figure\nmode.observe(lambda _: widgets.redraw_into(shown, scene), 'value')\n"
     "widgets.redraw_into(shown, scene)\nW.VBox([one, mode, shown])",
     "still, out = W.IntSlider(0, 0, 5), W.Output()\n"
-    "widgets.redraw_into(out, lambda: draw_block_world(env, [1, 1]).figure)\nW.VBox([still, out])",
+    "widgets.redraw_into(out, lambda: env.draw([1, 1]).figure)\nW.VBox([still, out])",
     "raise ValueError('probe failure')",
     "print('never runs')",
 ]

@@ -6,6 +6,7 @@ import pytest
 
 import tvad_mini as tv
 from tvad_mini.envs import cartpole as cp
+from tvad_mini.protocols.cartpole import mean_angles
 
 
 @pytest.fixture(scope="module")
@@ -18,7 +19,7 @@ def test_a_trial_starts_upright_and_held_at_the_goal(world):
     np.testing.assert_allclose(trial.pose, world.goal_state, atol=1e-9)
     assert trial.pole_angle == 0 and trial.cart_position == 0 and trial.failure() is None
     assert world.obs_shape == tv.make_env("rod").obs_shape
-    np.testing.assert_array_equal(world.observe(trial.pose[None]), world.rod.observe(world.goal_state[None]))
+    np.testing.assert_array_equal(world.observe(trial.pose[None]), world.observe(world.goal_state[None]))
 
 
 def test_the_relative_pose_is_the_gripper_in_the_pole_frame():
@@ -84,15 +85,15 @@ def test_failures_are_named(world):
 def test_trials_are_deterministic_and_seeded(world):
     a, b = (tv.cartpole_trials(world, "none", n_trials=4, max_steps=30, seed=3) for _ in range(2))
     np.testing.assert_array_equal(a.steps, b.steps)
-    np.testing.assert_array_equal(a.poses, b.poses)
+    np.testing.assert_array_equal(a.trajectory["poses"], b.trajectory["poses"])
     c = tv.cartpole_trials(world, "none", n_trials=4, max_steps=30, seed=4)
-    assert not np.array_equal(np.nan_to_num(a.carts), np.nan_to_num(c.carts))
+    assert not np.array_equal(np.nan_to_num(a.trajectory["carts"]), np.nan_to_num(c.trajectory["carts"]))
 
 
 def test_the_references_bracket_the_task(world):
     oracle = tv.cartpole_trials(world, "oracle", n_trials=3, max_steps=40, seed=0)
     assert list(oracle.steps) == [40] * 3 and oracle.reasons == [None] * 3
-    assert np.nanmax(oracle.angles) < 1e-3
+    assert np.nanmax(oracle.trajectory["angles"]) < 1e-3 and np.all(oracle.errors < 0.1)   # mm: the turn moves it a little
     none = tv.cartpole_trials(world, "none", n_trials=10, max_steps=200, seed=0)
     assert none.steps.mean() < 40 and all(reason is not None for reason in none.reasons)
     noisy = tv.cartpole_trials(world, "oracle", n_trials=3, max_steps=40, seed=0, pose_noise=[2.0, 5.0, 0.1])
@@ -101,17 +102,17 @@ def test_the_references_bracket_the_task(world):
 
 def test_result_statistics(world):
     result = tv.cartpole_trials(world, "none", n_trials=5, max_steps=60, seed=1)
-    survived = np.isfinite(result.angles).sum(1)
+    survived = np.isfinite(result.trajectory["angles"]).sum(1)
     np.testing.assert_array_equal(survived, result.steps)
     assert result.alive(0) == 1.0 and result.alive(61) == 0.0
     assert result.alive(10) == np.mean(result.steps >= 10)
-    np.testing.assert_allclose(result.mean_angles[result.steps > 0],
-                               [np.mean(row[:n]) for row, n in zip(result.angles, result.steps) if n > 0])
+    np.testing.assert_allclose(mean_angles(result)[result.steps > 0],
+                               [np.mean(row[:n]) for row, n in zip(result.trajectory["angles"], result.steps) if n > 0])
 
 
 def test_a_model_controls_the_cartpole(world):
-    model = tv.make_model("vad", world.rod, hidden=16)       # barely trained: only the plumbing is tested
-    tv.train(model, tv.collect(world.rod, 8, 3, seed=0), steps=2, progress=False)
+    model = tv.make_model("vad", world, hidden=16)       # barely trained: only the plumbing is tested
+    tv.train(model, tv.collect(world, 8, 3, seed=0), steps=2, progress=False)
     result = tv.cartpole_trials(world, model, n_trials=2, max_steps=3, seed=0, n_candidates=4)
     assert result.steps.shape == (2,) and np.all(result.steps <= 3)
 

@@ -8,7 +8,7 @@ from tvad_mini.evaluate import prediction_errors
 from tvad_mini.models import make_model
 from tvad_mini.models.search import EMBED_SEARCH, SearchConfig
 from tvad_mini.tables import error_table
-from tvad_mini.tracking import LatentTracker
+from tvad_mini.tracking import LatentTracker, TrackerConfig
 from tvad_mini.training import train
 
 
@@ -56,7 +56,7 @@ def test_tracker_shapes_batching_and_seed(ad, data):
     obs, actions = data.obs[:3], data.actions[:3]
     runs = []
     for _ in range(2):
-        tracker = LatentTracker(ad, n_candidates=16, seed=4, search=SearchConfig(steps=5))
+        tracker = LatentTracker(ad, n_candidates=16, seed=4, start_steps=5)
         zs = [tracker.reset(obs[:, 0])]
         assert tracker.candidates.shape == (3, 16, 2)
         for t in range(3):
@@ -146,7 +146,7 @@ def test_tracking_hits_on_aliased_starts(ad, env, data):
     world = env.observe(env.all_states())
     expected = tv.aliasing.aliased_mask(world)[data.states[:, 0, 0] * 9 + data.states[:, 0, 1]]
     assert np.array_equal(start, expected)
-    hit, index = tracking_hits(env, ad, data, n_actions=2, n_candidates=8, search=SearchConfig(steps=3))
+    hit, index = tracking_hits(env, ad, data, n_actions=2, tracker=TrackerConfig(n_candidates=8, start_steps=3))
     assert np.array_equal(index, np.flatnonzero(start)) and hit.dtype == bool and hit.shape == index.shape
     with pytest.raises(ValueError, match="n_actions"):
         tracking_hits(env, ad, data, n_actions=data.horizon)
@@ -192,8 +192,9 @@ def test_history_errors(ad, env, data):
     plain = prediction_errors(ae, data[:6], horizons=(1, 3))
     with_history = history_errors(ae, data[:6], horizons=(1, 3))
     assert with_history == {h: plain[h] for h in (1, 3)}             # an encoder's tracker just encodes
-    again = history_errors(ad, data[:6], horizons=(1, 3), n_candidates=8, search=SearchConfig(steps=3))
-    assert again == history_errors(ad, data[:6], horizons=(1, 3), n_candidates=8, search=SearchConfig(steps=3))
+    small = TrackerConfig(n_candidates=8, start_steps=3)
+    again = history_errors(ad, data[:6], horizons=(1, 3), tracker=small)
+    assert again == history_errors(ad, data[:6], horizons=(1, 3), tracker=small)
     assert set(again) == {1, 3} and all(0 <= v <= 1 for v in again.values())
     with pytest.raises(ValueError, match="horizons"):
         history_errors(ad, data[:6], horizons=(0,))

@@ -133,3 +133,54 @@ def test_no_tab_or_other_control_character_in_course_text():
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.Constant) and isinstance(node.value, str):
                 assert not control.search(re.sub(r"\n|\x1b\[[0-9;]*m", "", node.value)), f"{path.name} line {node.lineno}"
+
+
+WORLD_CLASSES = {"Env", "MovingBlock", "RodGrasp", "TactileCartpole"}
+
+
+def branches_on_the_world(tree: ast.AST) -> list[int]:
+    """Lines that ask which world they were given: isinstance(_, <a world class>), hasattr(env
+    or world, _), or a world's name compared with a world's name."""
+    from tvad_mini.envs import WORLDS
+    lines = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id in ("isinstance", "hasattr"):
+            names = {n.id for arg in node.args for n in ast.walk(arg) if isinstance(n, ast.Name)}
+            if (node.func.id == "isinstance" and names & WORLD_CLASSES) or \
+                    (node.func.id == "hasattr" and names & {"env", "world"}):
+                lines.append(node.lineno)
+        if isinstance(node, ast.Compare):
+            sides = [node.left, *node.comparators]
+            if any(isinstance(s, ast.Attribute) and s.attr in ("name", "env_name") for s in sides) and \
+                    any(isinstance(s, ast.Constant) and s.value in WORLDS for s in sides):
+                lines.append(node.lineno)
+    return lines
+
+
+def test_only_the_worlds_their_protocols_and_the_recipes_know_which_world_they_were_given():
+    allowed = ("tvad_mini.envs", "tvad_mini.protocols", "tvad_mini.recipes")
+    found = {}
+    for path in PACKAGE.rglob("*.py"):
+        name = module_name(path)
+        if not name.startswith(allowed) and branches_on_the_world(ast.parse(path.read_text())):
+            found[name] = branches_on_the_world(ast.parse(path.read_text()))
+    assert not found, f"these modules branch on which world they were given (lines): {found}"
+    assert branches_on_the_world(ast.parse("if hasattr(env, 'trial'): pass\nisinstance(w, RodGrasp)\n"
+                                           "if model.env_name == 'rod': pass")) == [1, 2, 3]
+
+
+def test_every_world_declares_the_whole_interface():
+    from tvad_mini.envs import Env, make_env
+    worlds = [make_env("moving_block"), make_env("moving_block", window="full"), make_env("rod", sensor="gelslim"),
+              make_env("cartpole")]
+    methods = ["check_states", "sample_states", "goal_states", "sample_actions_in_bounds", "observe", "step",
+               "pose_error", "draw"]
+    for env in worlds:
+        for name in methods:
+            assert getattr(type(env), name) is not getattr(Env, name), (env.name, name)
+        rng = np.random.default_rng(0)
+        states, goals = env.sample_states(5, rng), env.goal_states(5, rng)
+        for box in (env.state_low, env.state_high, env.distinct, env.scan_step):
+            assert np.shape(box) == (env.state_dim,)
+        assert np.all(env.check_states(goals) == goals) and env.pose_error(states, goals).shape == (5,)
+        assert np.all((states >= env.state_low) & (states <= env.state_high))

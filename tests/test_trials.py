@@ -4,7 +4,7 @@ import pytest
 
 import tvad_mini as tv
 from tvad_mini import aliasing
-from tvad_mini.trials import control_trials
+from tvad_mini.trials import starts_and_goals as control_trials
 
 
 @pytest.fixture(scope="module")
@@ -31,8 +31,9 @@ def test_closed_loop_shapes_and_determinism(env, models, kind):
     model = models[kind]
     starts, goals = control_trials(env, 6, seed=1)
     ctrl = tv.LQR(model)
-    a = tv.closed_loop(env, model, ctrl, starts, goals, steps=4, seed=0, n_candidates=8)
-    b = tv.closed_loop(env, model, ctrl, starts, goals, steps=4, seed=0, n_candidates=8)
+    a = tv.closed_loop(env, model, ctrl, starts, goals, steps=4, seed=0,
+                      tracker=tv.TrackerConfig(n_candidates=8))
+    b = tv.closed_loop(env, model, ctrl, starts, goals, steps=4, seed=0, tracker=tv.TrackerConfig(n_candidates=8))
     traj = a.trajectory
     assert traj["states"].shape == (6, 5, 2) and traj["obs"].shape == (6, 5, 8, 12)
     assert traj["actions"].shape == (6, 4, 2) and traj["latents"].shape == (6, 5, 2)
@@ -43,7 +44,7 @@ def test_closed_loop_shapes_and_determinism(env, models, kind):
     # the world applied whole-cell actions inside the box, and the states follow them
     assert np.all(np.abs(traj["actions"]) <= 3) and np.all(traj["actions"] == np.round(traj["actions"]))
     np.testing.assert_array_equal(traj["states"][:, 1], env.step(starts, traj["actions"][:, 0]))
-    assert 0 <= a.success_rate <= 1
+    assert 0 <= a.within(0) <= 1 and a.within(np.inf) == 1 and np.all(a.steps == 4) and a.reasons == [None] * 6
 
 
 def test_closed_loop_with_mpc(env, models):
@@ -56,5 +57,6 @@ def test_closed_loop_arguments(env, models):
     starts, goals = control_trials(env, 3, seed=2)
     with pytest.raises(ValueError, match="same shape"):
         tv.closed_loop(env, models["ae"], tv.LQR(models["ae"]), starts, goals[:2], steps=2)
-    with pytest.raises(ValueError, match="steps"):
-        tv.closed_loop(env, models["ae"], tv.LQR(models["ae"]), starts, goals, steps=0)
+    for steps in (0, 2.5):
+        with pytest.raises(ValueError, match="steps"):
+            tv.closed_loop(env, models["ae"], tv.LQR(models["ae"]), starts, goals, steps=steps)

@@ -55,7 +55,7 @@ def test_tracking_explorer_callbacks():
     data = tv.collect(env, 20, 6, seed=0)
     model = tv.make_model("ad", env, hidden=32)
     tv.train(model, data, seed=0, progress=False, steps=20)
-    track = widgets.tracked_trajectory(model, data, index=3, n_candidates=8)
+    track = widgets.tracked_trajectory(model, data, index=3, tracker=tv.TrackerConfig(n_candidates=8))
     assert track["candidates"].shape == (7, 8, 2) and track["chosen"].shape == (7, 2)
     assert track["predicted"].shape == (6, 8, 12)
     for t in (0, 6):
@@ -116,7 +116,7 @@ def test_cartpole_trial_explorer_follows_the_slider_and_the_method(capsys):
     method, step = box.children[:2]
     assert step.max == results["none"].steps[0] - 1
     step.value = 3
-    assert f"pole angle {results['none'].tilts[0, 3]:+.3f} rad" in capsys.readouterr().out
+    assert f"pole angle {results['none'].trajectory['tilts'][0, 3]:+.3f} rad" in capsys.readouterr().out
     method.value = "oracle"
     assert step.max == 11 and "relative pose seen" in capsys.readouterr().out
     plt.close("all")

@@ -10,7 +10,8 @@ from .version import __version__
 
 # public name -> the module that defines it
 _EXPORTS = {
-    "ClosedLoopResult": "trials", "closed_loop": "trials", "CartpoleResult": "trials", "cartpole_trials": "trials",
+    "Trials": "trials", "LatentController": "trials", "closed_loop": "trials", "starts_and_goals": "trials",
+    "cartpole_trials": "protocols.cartpole",
     "LQR": "control", "MPC": "control", "latent_lqr": "control",
     "Trajectories": "data", "collect": "data",
     "make_env": "envs",
@@ -18,10 +19,10 @@ _EXPORTS = {
     "SearchConfig": "models", "load_model": "models", "make_model": "models",
     "pretrained": "recipes", "recipe_data": "recipes",
     "error_table": "tables",
-    "LatentTracker": "tracking",
+    "LatentTracker": "tracking", "TrackerConfig": "tracking",
     "TrainConfig": "training", "train": "training",
 }
-_SUBMODULES = ("aliasing", "analysis", "course", "evaluate", "tables", "viz", "widgets")
+_SUBMODULES = ("aliasing", "analysis", "course", "evaluate", "protocols", "tables", "viz", "widgets")
 
 __all__ = sorted([*_EXPORTS, *_SUBMODULES, "__version__"])
 

@@ -72,8 +72,11 @@ def latent_lqr(A, B, Q, R) -> tuple[np.ndarray, np.ndarray]:
     Returns K (n_u, n_z), with u = -K (z - z_goal), and S (n_z, n_z), the DARE's solution.
     """
     A, B = system(A, B)
-    Q = cost_matrix(Q, "Q", len(A), definite=False)
-    R = cost_matrix(R, "R", B.shape[1], definite=True)
+    return dlqr(A, B, cost_matrix(Q, "Q", len(A), definite=False), cost_matrix(R, "R", B.shape[1], definite=True))
+
+
+def dlqr(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """latent_lqr for arrays already checked (system, cost_matrix): control.dlqr's K and S."""
     K, S, _ = control.dlqr(A, B, Q, R)
     return K, S
 
@@ -162,7 +165,7 @@ class LQR:
         self.R = cost_matrix(r * np.eye(n_u) if R is None else R, "R", n_u, definite=True)
         self.action_low, self.action_high = action_box(model.action_low if action_low is None else action_low,
                                                        model.action_high if action_high is None else action_high, n_u)
-        self.K, self.S = latent_lqr(self.A, self.B, self.Q, self.R)
+        self.K, self.S = dlqr(self.A, self.B, self.Q, self.R)
 
     def act(self, z, z_goal) -> np.ndarray:
         """z, z_goal: (n, n_z) -> actions (n, n_u) clipped to the action box."""

@@ -12,7 +12,7 @@ import torch
 from .aliasing import aliased_in_world
 from .data import Trajectories
 from .models.latent_models import LatentModel
-from .tracking import TRACKER_SEARCH, LatentTracker
+from .tracking import TRACKER, LatentTracker, TrackerConfig
 from .training import same_obs
 
 
@@ -29,16 +29,16 @@ def prediction_errors(model: LatentModel, test_data: Trajectories, horizons=(1, 
 
 @torch.no_grad()
 def history_errors(model: LatentModel, test_data: Trajectories, horizons=(1, 5, 10),
-                   n_candidates: int = TRACKER_SEARCH.n_candidates, seed: int = 0, **tracker_options) -> dict:
+                   tracker: TrackerConfig = TRACKER) -> dict:
     """{h: MSE of the h-step prediction to x_{t+h} from the tracker's latent z_t} over every
     start t with t + h <= T: z_t is causal, from x_0..x_t and u_0..u_{t-1} (LatentTracker,
-    all test trajectories at once; tracker_options are its other arguments). For AE/E2C the
-    tracker's latent is the encoder's, so these equal prediction_errors."""
+    all test trajectories at once, configured by `tracker`). For AE/E2C the tracker's latent
+    is the encoder's, so these equal prediction_errors."""
     obs, actions = trajectory_tensors(model, test_data, horizons)
-    tracker = LatentTracker(model, n_candidates=n_candidates, seed=seed, **tracker_options)
-    z = [tracker.reset(obs[:, 0])]
+    tracking = LatentTracker(model, tracker)
+    z = [tracking.reset(obs[:, 0])]
     for t in range(obs.shape[1] - 1 - min(horizons)):
-        z.append(tracker.update(actions[:, t], obs[:, t + 1]))
+        z.append(tracking.update(actions[:, t], obs[:, t + 1]))
     return rollout_errors(model, torch.stack(z, dim=1), obs, actions, horizons)
 
 
@@ -78,26 +78,24 @@ def mse(model: LatentModel, z: torch.Tensor, target: torch.Tensor) -> float:
 
 @torch.no_grad()
 def tracking_hits(env, model: LatentModel, test_data: Trajectories, n_actions: int = 3,
-                  n_candidates: int = TRACKER_SEARCH.n_candidates, seed: int = 0, **tracker_options
-                  ) -> tuple[np.ndarray, np.ndarray]:
+                  tracker: TrackerConfig = TRACKER) -> tuple[np.ndarray, np.ndarray]:
     """Track every test trajectory whose start is aliased in the discrete world `env` for
     `n_actions` actions, then predict.
 
     tracker.reset(x_0), tracker.update(u_t, x_{t+1}) for t < n_actions, then the selected
     latent is rolled one step with u_{n_actions}, decoded and thresholded at 0.5. Returns
     (hit (M,) bool: the prediction equals x_{n_actions + 1} in every pixel, index (M,) int64:
-    the trajectories used). All M trajectories are tracked in one batch; tracker_options are
-    LatentTracker's other arguments.
+    the trajectories used). All M trajectories are tracked in one batch, configured by `tracker`.
     """
     if n_actions + 1 > test_data.horizon:
         raise ValueError(f"n_actions + 1 must be <= the test horizon {test_data.horizon}, got {n_actions + 1}")
     index = np.flatnonzero(aliased_in_world(env, test_data.obs[:, 0]))
     obs = torch.as_tensor(test_data.obs[index], dtype=torch.float32)
     actions = torch.as_tensor(test_data.actions[index], dtype=torch.float32)
-    tracker = LatentTracker(model, n_candidates=n_candidates, seed=seed, **tracker_options)
-    z = tracker.reset(obs[:, 0])
+    tracking = LatentTracker(model, tracker)
+    z = tracking.reset(obs[:, 0])
     for t in range(n_actions):
-        z = tracker.update(actions[:, t], obs[:, t + 1])
+        z = tracking.update(actions[:, t], obs[:, t + 1])
     hit = decodes_exactly(model, model.dynamics(z, actions[:, n_actions]), obs[:, n_actions + 1])
     return hit.numpy(), index
 

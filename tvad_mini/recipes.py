@@ -1,4 +1,4 @@
-"""Reference recipes and cached pretrained models: `pretrained(task, kind)`.
+"""Reference recipes and cached pretrained models: `pretrained(name, kind)`.
 
 A recipe fixes the world, the data (paper appendix B.2 and Table 1: models train on 500
 random trajectories of 20 steps and are evaluated on 500 other test trajectories, collected
@@ -10,7 +10,7 @@ Tasks: "moving_block" (moves inside the grid, the reference), "moving_block_wall
 uniform in the box, so 31% of the moves hit a wall: the lesson on what walls do to linear
 latent dynamics), "moving_block_full" (the sensor sees the whole grid: no aliasing), and
 "rod_bubbles" and "rod_gelslim" (paper section 5.3: 500 trajectories of 10 regrasps on the
-20 mm rod). `pretrained(task, kind, seed)`: the training seed, which also seeds the initial
+20 mm rod). `pretrained(name, kind, seed)`: the training seed, which also seeds the initial
 weights; without one, $TVAD_SEED (default 0), so that `TVAD_SEED=1` runs every lesson on
 seed-1 models. Results depend on the seed (and on the CPU), so the course asserts only what
 holds for seeds 0, 1 and 2, and `reproduce` reports over five.
@@ -87,12 +87,12 @@ ROD_MODELS = {
     "vad": {"config": {"init_log_var": 1.0}, "train": ROD_TRAIN},
 }
 RECIPES = {
-    "moving_block": {"world": MOVING_BLOCK, "data": {**DATA, "policy": "in_bounds"}, "models": MODELS, "seed": 0},
-    "moving_block_walls": {"world": MOVING_BLOCK, "data": {**DATA, "policy": "uniform"}, "models": MODELS, "seed": 0},
+    "moving_block": {"world": MOVING_BLOCK, "data": {**DATA, "policy": "in_bounds"}, "models": MODELS},
+    "moving_block_walls": {"world": MOVING_BLOCK, "data": {**DATA, "policy": "uniform"}, "models": MODELS},
     "moving_block_full": {"world": {"name": "moving_block", "settings": {"window": "full"}},
-                          "data": {**DATA, "policy": "in_bounds"}, "models": FULL_WINDOW_MODELS, "seed": 0},
+                          "data": {**DATA, "policy": "in_bounds"}, "models": FULL_WINDOW_MODELS},
     **{f"rod_{sensor}": {"world": {"name": "rod", "settings": {"sensor": sensor, "rod_diameter_mm": 20.0}},
-                         "data": {**ROD_DATA, "policy": "in_bounds"}, "models": ROD_MODELS, "seed": 0}
+                         "data": {**ROD_DATA, "policy": "in_bounds"}, "models": ROD_MODELS}
        for sensor in ("bubbles", "gelslim")},
 }
 
@@ -118,59 +118,65 @@ def training_seed(seed: int | None) -> int:
     return int(seed)
 
 
-def recipe(task: str, kind: str, seed: int | None = None) -> dict:
-    """The world, data, model config, training options and training seed of `task` for model
-    `kind`; `seed` (an int >= 0, default $TVAD_SEED or 0) is added to the recipe's own."""
-    seed = training_seed(seed)
-    if task not in RECIPES:
-        raise ValueError(f"unknown task {task!r}; expected one of {sorted(RECIPES)}")
-    models = RECIPES[task]["models"]
-    if kind not in models:
-        raise ValueError(f"unknown model kind {kind!r} for task {task!r}; expected one of {list(models)}")
-    task_recipe = RECIPES[task]
-    return {"task": task, "kind": kind, "world": task_recipe["world"], "data": task_recipe["data"],
-            "seed": task_recipe["seed"] + seed, **models[kind]}
+def known(name) -> dict:
+    """RECIPES[name], or a ValueError listing the recipes."""
+    if not isinstance(name, str) or name not in RECIPES:
+        raise ValueError(f"unknown recipe {name!r}; expected one of {sorted(RECIPES)}")
+    return RECIPES[name]
 
 
-def recipe_env(task: str):
-    """The world every model of `task` is made for."""
-    if task not in RECIPES:
-        raise ValueError(f"unknown task {task!r}; expected one of {sorted(RECIPES)}")
-    world = RECIPES[task]["world"]
+def recipe(name: str, kind: str, seed: int | None = None) -> dict:
+    """The world, data, model config, training options and training seed (`seed`, an int >= 0,
+    default $TVAD_SEED or 0; it also seeds the initial weights) of recipe `name` for `kind`."""
+    seed, models = training_seed(seed), known(name)["models"]
+    if not isinstance(kind, str) or kind not in models:
+        raise ValueError(f"unknown model kind {kind!r} for recipe {name!r}; expected one of {list(models)}")
+    return {"task": name, "kind": kind, "world": RECIPES[name]["world"], "data": RECIPES[name]["data"], "seed": seed,
+            **models[kind]}
+
+
+def recipe_env(name: str):
+    """The world every model of recipe `name` is made for."""
+    world = known(name)["world"]
     return make_env(world["name"], **world["settings"])
 
 
-def recipe_data(task: str) -> tuple[Trajectories, Trajectories]:
-    """The (train, test) trajectories every model of `task` is trained and evaluated on."""
-    if task not in RECIPES:
-        raise ValueError(f"unknown task {task!r}; expected one of {sorted(RECIPES)}")
-    env, d = recipe_env(task), RECIPES[task]["data"]
+def recipe_data(name: str) -> tuple[Trajectories, Trajectories]:
+    """The (train, test) trajectories every model of recipe `name` is trained and evaluated on."""
+    env, d = recipe_env(name), known(name)["data"]
     return tuple(collect(env, d[part]["n_traj"], d[part]["horizon"], d[part]["seed"], policy=d["policy"])
                  for part in ("train", "test"))
 
 
-def cache_path(task: str, kind: str, seed: int | None = None) -> Path:
+def cache_path(name: str, kind: str, seed: int | None = None) -> Path:
     """The model file for this recipe, seed (default $TVAD_SEED or 0) and library version."""
-    seed = training_seed(seed)
-    key = json.dumps({"recipe": recipe(task, kind, seed), "version": __version__}, sort_keys=True)
+    key = json.dumps({"recipe": recipe(name, kind, seed), "version": __version__}, sort_keys=True)
     digest = hashlib.sha256(key.encode()).hexdigest()[:16]
-    return cache_dir() / f"{task}-{kind}-{digest}.pt"
+    return cache_dir() / f"{name}-{kind}-{digest}.pt"
 
 
-def pretrained(task: str, kind: str, seed: int | None = None, progress: bool = False) -> LatentModel:
-    """The model of `kind` trained with `task`'s reference recipe and training seed `seed`
-    (which also seeds its initial weights; default $TVAD_SEED, else 0), from the cache when
-    it is there (trained and cached otherwise, also when the cached file is unreadable)."""
-    seed = training_seed(seed)
-    spec, path = recipe(task, kind, seed), cache_path(task, kind, seed)
+def train_recipe(name: str, kind: str, seed: int | None = None, progress: bool = False, **overrides) -> LatentModel:
+    """A fresh model of `kind` trained by recipe `name` with training seed `seed` (default
+    $TVAD_SEED or 0), not cached; `overrides` replace training options (e.g. fewer steps for a
+    smoke run)."""
+    spec = recipe(name, kind, seed)
+    model = make_model(kind, recipe_env(name), **{"init_seed": spec["seed"], **spec["config"]})
+    train(model, recipe_data(name)[0], seed=spec["seed"], progress=progress,
+          config=TrainConfig.make(**spec["train"]), **overrides)
+    return model
+
+
+def pretrained(name: str, kind: str, seed: int | None = None, progress: bool = False) -> LatentModel:
+    """The model of `kind` trained by recipe `name` with training seed `seed` (default
+    $TVAD_SEED, else 0), from the cache when it is there (trained by train_recipe and cached
+    otherwise, also when the cached file is unreadable)."""
+    spec, path = recipe(name, kind, seed), cache_path(name, kind, seed)
     if path.exists():
         try:
             return load_model(path)
         except ValueError:
             pass  # a damaged cache file: retrain and overwrite it
-    train_data, _ = recipe_data(task)
-    model = make_model(kind, recipe_env(task), **{"init_seed": seed, **spec["config"]})
-    train(model, train_data, seed=spec["seed"], progress=progress, config=TrainConfig.make(**spec["train"]))
+    model = train_recipe(name, kind, spec["seed"], progress)
     path.parent.mkdir(parents=True, exist_ok=True)
     model.save(path)
     return model

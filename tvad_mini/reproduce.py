@@ -15,21 +15,20 @@ from tqdm.auto import tqdm
 
 from . import aliasing, tables, viz
 from .analysis import embedding_cost, latent_topology, noise_sensitivity, training_latents
-from .control import LQR, MPC
 from .evaluate import history_errors, prediction_errors, unaliased_exactness
-from .models import make_model
-from .recipes import default_seed, pretrained, recipe, recipe_data, recipe_env
+from .recipes import default_seed, pretrained, recipe, recipe_data, recipe_env, train_recipe
 from .settings import check_count
 from .statistics import difference, summary
 from .tables import NAMES
-from .training import TrainConfig, train
 from .envs import make_env
 from .files import atomic_write
-from .trials import CARTPOLE_NOISE, CARTPOLE_REFERENCES, cartpole_trials, closed_loop, control_trials, rod_lqr_trials
+from .protocols import moving_block as block_protocol, rod as rod_protocol
+from .protocols.cartpole import CARTPOLE_NOISE, CARTPOLE_REFERENCES, angle_error, cartpole_trials
+from .trials import starts_and_goals
 
 KINDS = ("ae", "e2c", "ad", "vad")
 SEEDS = (0, 1, 2, 3, 4)                     # the training seeds every table reports over (--quick: one)
-CONTROL = {"steps": 10, "r": 0.1, "mpc_horizon": 10, "seed": 0}
+CONTROL = block_protocol.TABLE1
 HORIZONS = (1, 5, 10)
 
 
@@ -39,16 +38,11 @@ def training_seeds(quick: bool) -> tuple[int, ...]:
 
 
 def task_model(task: str, kind: str, seed: int, quick: bool, progress: bool):
-    """The reference model of `task` and `kind` with training seed `seed`; with `quick`,
-    trained for a quarter of the recipe's steps (not cached, not the reference numbers)."""
+    """The reference model of recipe `task` and `kind` with training seed `seed`; with
+    `quick`, trained for a quarter of the recipe's steps (not cached, not the reference numbers)."""
     if not quick:
         return pretrained(task, kind, seed=seed, progress=progress)
-    spec = recipe(task, kind, seed)
-    model = make_model(kind, recipe_env(task), **{"init_seed": seed, **spec["config"]})
-    config = TrainConfig.make(**spec["train"])
-    train(model, recipe_data(task)[0], seed=spec["seed"], progress=progress, config=config,
-          steps=max(1, config.steps // 4))
-    return model
+    return train_recipe(task, kind, seed, progress, steps=max(1, recipe(task, kind, seed)["train"]["steps"] // 4))
 
 
 def control_row(env, model, starts, goals, controllers=("lqr", "mpc")) -> tuple[dict, dict]:
@@ -57,11 +51,10 @@ def control_row(env, model, starts, goals, controllers=("lqr", "mpc")) -> tuple[
     "lqr_success": on goal (n,)}}, {controller: trajectory})."""
     row, trajectories, trials = {}, {}, {}
     for name in controllers:
-        controller = LQR(model, r=CONTROL["r"]) if name == "lqr" else \
-            MPC(model, horizon=CONTROL["mpc_horizon"], r=CONTROL["r"])
-        result = closed_loop(env, model, controller, starts, goals, CONTROL["steps"], seed=CONTROL["seed"])
+        result = closed_loop(env, model, block_protocol.controller(model, name), starts, goals, CONTROL["steps"],
+                             seed=CONTROL["seed"])
         row[f"{name}_mean"], row[f"{name}_std"] = float(result.errors.mean()), float(result.errors.std())
-        row[f"{name}_success"] = result.success_rate
+        row[f"{name}_success"] = result.within(0)
         trials[f"{name}_mean"], trials[f"{name}_success"] = result.errors, (result.errors == 0).astype(float)
         trajectories[name] = result.trajectory
     return {**row, "_trials": trials}, trajectories
@@ -78,10 +71,10 @@ def moving_block_job(kind: str, seed: int, quick: bool, figure: bool, progress: 
     if quick:
         test, full_test = test[:100], full_test[:100]
     n_trials = 30 if quick else 100
-    starts, goals = control_trials(env, n_trials, seed=CONTROL["seed"])
+    starts, goals = starts_and_goals(env, n_trials, seed=CONTROL["seed"])
     errors, history = prediction_errors(model, test), history_errors(model, test)
     control, trajectories = control_row(env, model, starts, goals)
-    full_control, _ = control_row(full, full_model, *control_trials(full, n_trials, seed=CONTROL["seed"]),
+    full_control, _ = control_row(full, full_model, *starts_and_goals(full, n_trials, seed=CONTROL["seed"]),
                                   controllers=("lqr",))
     row = {"reconstruction": errors["reconstruction"], **{f"pred_{h}": errors[h] for h in HORIZONS},
            **{f"history_{h}": history[h] for h in HORIZONS}, "unaliased_exact": unaliased_exactness(env, model, test),
@@ -183,7 +176,7 @@ def latent_figures(results: dict, out: Path) -> list[Path]:
     return [path]
 
 
-ROD_CONTROL = {"steps": 20, "r": 0.1, "n_trials": 50, "seed": 0}
+ROD_CONTROL = rod_protocol.TABLE2
 ROD_DIAMETERS = (20.0, 15.0, 30.0)          # mm: the training rod, then the two unseen ones
 ROD_TEST_TRAJECTORIES = 100                 # of the 500 test trajectories, for the prediction errors
 SENSORS = ("bubbles", "gelslim")
@@ -195,11 +188,12 @@ def rod_model(model, sensor: str, test) -> dict:
     errors = prediction_errors(model, test)
     row = {"reconstruction": errors["reconstruction"], **{f"pred_{h}": errors[h] for h in HORIZONS}, "_trials": {}}
     for diameter in ROD_DIAMETERS:
-        trial = rod_lqr_trials(model, sensor, diameter, **ROD_CONTROL)
-        for key in ("pose", "imprint"):
+        env = make_env("rod", sensor=sensor, rod_diameter_mm=diameter)
+        trials = rod_protocol.lqr_trials(env, model, **ROD_CONTROL)
+        for key, errors in (("pose", trials.errors), ("imprint", rod_protocol.imprint_errors(env, trials))):
             name = f"{key}_{diameter:g}"
-            row[f"{name}_mean"], row[f"{name}_std"] = float(trial[key].mean()), float(trial[key].std())
-            row["_trials"][f"{name}_mean"] = trial[key]
+            row[f"{name}_mean"], row[f"{name}_std"] = float(errors.mean()), float(errors.std())
+            row["_trials"][f"{name}_mean"] = errors
     return row
 
 
@@ -281,12 +275,12 @@ CARTPOLE_QUICK = {"n_trials": 5, "max_steps": 50, "seed": 0}
 
 
 def cartpole_row(result) -> dict:
-    """Table 3's numbers from a CartpoleResult: steps survived (mean, std; each trial's under
+    """Table 3's numbers from the cartpole's Trials: steps survived (mean, std; each trial's under
     "_trials"), the mean over trials of each trial's mean |pole angle| (rad), and how the
     trials ended."""
     ended = [reason or "cap" for reason in result.reasons]
     return {"steps_mean": float(result.steps.mean()), "steps_std": float(result.steps.std()),
-            "angle": result.angle_error,
+            "angle": angle_error(result),
             **{why: ended.count(why) for why in ("slip", "drop", "cap")}, "_trials": {"steps_mean": result.steps}}
 
 

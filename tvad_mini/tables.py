@@ -2,6 +2,8 @@
 topology, Tables 4 and 5. Plain functions from result dicts to text."""
 from __future__ import annotations
 
+from .protocols.cartpole import angle_error
+
 NAMES = {"ae": "AE", "e2c": "E2C", "ad": "AD", "vad": "VAD (ours)"}
 
 
@@ -282,12 +284,12 @@ def table3(results: dict) -> str:
 
 
 def cartpole_table(results: dict) -> str:
-    """Cartpole trials of one training seed: {low level name: CartpoleResult} -> a Markdown
+    """Cartpole trials of one training seed: {low level name: Trials} -> a Markdown
     table of the steps survived (mean, std), the rod angle error and how the trials ended."""
     lines = ["| low level | steps survived, mean | std | rod angle error [rad] | ended: slip / drop / cap |",
              "|---|---|---|---|---|"]
     for name, result in results.items():
         ended = [reason or "cap" for reason in result.reasons]
         lines.append(f"| {REFERENCE_NAMES.get(name, name)} | {result.steps.mean():.1f} | {result.steps.std():.1f} | "
-                     f"{result.angle_error:.4f} | " + " / ".join(str(ended.count(why)) for why in ("slip", "drop", "cap")) + " |")
+                     f"{angle_error(result):.4f} | " + " / ".join(str(ended.count(why)) for why in ("slip", "drop", "cap")) + " |")
     return "\n".join(lines)

@@ -8,45 +8,58 @@ from __future__ import annotations
 
 import torch
 
+from dataclasses import dataclass
+
 from .models.latent_models import LatentModel
 from .models.loss import bce
 from .models.search import SearchConfig, pick, refine
-from .settings import check_count, check_real
+from .settings import Settings, count, positive, real
 
-# The search that starts the candidates, stopping once the best has converged. With 10 Adam steps
-# per update (stopping likewise) it is as accurate as 64 candidates and 40 steps in a fifth of
-# the time (benchmarks/bench_tracking.py measures both).
-TRACKER_SEARCH = SearchConfig(n_candidates=32, tol=0.01)
+
+@dataclass(frozen=True)
+class TrackerConfig(Settings):
+    """How a LatentTracker starts and updates its K candidates per trajectory.
+
+    The defaults: the starting search stops once its best candidate has converged, and each
+    update refines by up to 10 Adam steps, stopping likewise; as accurate as 64 candidates and
+    40 steps in a fifth of the time (benchmarks/bench_tracking.py measures both)."""
+
+    n_candidates: int = count(32)                  # K candidates per trajectory
+    seed: int = count(0, minimum=0)                # the starting search's and the process noise's
+    start_steps: int = count(40, minimum=0)        # Adam steps of the starting search, at most
+    start_tol: float = real(0.01, minimum=0.0)     # ... which stops once converged (BCE; 0: never)
+    process_noise: float = real(0.05, minimum=0.0)   # x the codebook's std, added at each update
+    update_steps: int = count(10, minimum=0)       # Adam steps per update, at most
+    update_lr: float = positive(0.1)
+    update_tol: float = real(0.01, minimum=0.0)    # an update stops once converged (BCE; 0: never)
+    window: int | None = count(None, optional=True)   # score on the latest `window` observations only
+
+    def start_search(self) -> SearchConfig:
+        """The inference search that starts the candidates."""
+        return SearchConfig(n_candidates=self.n_candidates, seed=self.seed, steps=self.start_steps, tol=self.start_tol)
+
+
+TRACKER = TrackerConfig()
 
 
 class LatentTracker:
-    """Track B trajectories at once with K latent candidates each.
+    """Track B trajectories at once with K latent candidates each (config: a TrackerConfig,
+    with `options`, its field names, replacing some fields).
 
-    reset(obs) starts the candidates by inference search (`search`, with n_candidates and
-    seed replaced by the arguments). update(action, obs) propagates them with (A, B) plus
-    Gaussian noise (process_noise x the codebook's std), refines them against the new
-    observation (up to update_steps Adam steps at update_lr, stopping once converged by
-    update_tol, see models.search.refine) and returns, per trajectory, the
-    candidate whose rolled-back trajectory has the lowest summed BCE against every
-    observation seen, or only the latest `window` ones (for a world that also moves by
-    itself, unknown to the dynamics). For AE/E2C the latent is simply the encoder's (K = 1).
-    `candidates` (B, K, n_z) is the current set, `losses` (B, K) their scores.
+    reset(obs) starts the candidates by inference search (config.start_search()).
+    update(action, obs) propagates them with (A, B) plus Gaussian noise (process_noise x the
+    codebook's std), refines them against the new observation (up to update_steps Adam steps
+    at update_lr, stopping once converged by update_tol, see models.search.refine) and
+    returns, per trajectory, the candidate whose rolled-back trajectory has the lowest summed
+    BCE against every observation seen, or only the latest `window` ones (for a world that
+    also moves by itself, unknown to the dynamics). For AE/E2C the latent is simply the
+    encoder's (K = 1). `candidates` (B, K, n_z) is the current set, `losses` (B, K) their scores.
     """
 
-    def __init__(self, model: LatentModel, n_candidates: int = TRACKER_SEARCH.n_candidates, seed: int = 0,
-                 search: SearchConfig = TRACKER_SEARCH, process_noise: float = 0.05, update_steps: int = 10,
-                 update_lr: float = 0.1, update_tol: float = 0.01, window: int | None = None):
+    def __init__(self, model: LatentModel, config: TrackerConfig = TRACKER, **options):
         self.model = model
-        self.search = search.replace(n_candidates=n_candidates, seed=seed)
-        check_real("process_noise", process_noise, minimum=0.0)
-        check_count("update_steps", update_steps, minimum=0)
-        check_real("update_lr", update_lr, minimum=0.0, strict=True)
-        check_real("update_tol", update_tol, minimum=0.0)
-        check_count("window", window, optional=True)
-        self.window = window
-        self.process_noise, self.update_steps = float(process_noise), int(update_steps)
-        self.update_lr, self.update_tol = float(update_lr), float(update_tol)
-        self.gen = torch.Generator().manual_seed(self.search.seed + 1)
+        self.config = config.replace(**options)
+        self.gen = torch.Generator().manual_seed(self.config.seed + 1)
         self.candidates: torch.Tensor | None = None
         self.losses: torch.Tensor | None = None
         self.observations: list[torch.Tensor] = []
@@ -58,7 +71,7 @@ class LatentTracker:
         self.observations, self.actions = [obs], []
         if not self.model.decoder_only:
             return self.encode(obs)
-        z, self.candidates, self.losses = self.model.search(obs, self.search)
+        z, self.candidates, self.losses = self.model.search(obs, self.config.start_search())
         return z
 
     def update(self, action, obs) -> torch.Tensor:
@@ -71,17 +84,18 @@ class LatentTracker:
                              f"got {len(action)} and {len(obs)}")
         self.observations.append(obs)
         self.actions.append(action)
-        if self.window is not None:
-            self.observations = self.observations[-self.window:]
-            self.actions = self.actions[len(self.actions) - (self.window - 1):]
+        window = self.config.window
+        if window is not None:
+            self.observations = self.observations[-window:]
+            self.actions = self.actions[len(self.actions) - (window - 1):]
         if not self.model.decoder_only:
             return self.encode(obs)
         decoder = self.model.decoder
         with torch.no_grad():
             _, _, std = self.model.codebook.stats()
             z = self.model.dynamics(self.candidates, action[:, None])
-            z = z + self.process_noise * std * torch.randn(z.shape, generator=self.gen)
-        self.candidates = refine(decoder, z, obs, self.update_steps, self.update_lr, self.update_tol)
+            z = z + self.config.process_noise * std * torch.randn(z.shape, generator=self.gen)
+        self.candidates = refine(decoder, z, obs, self.config.update_steps, self.config.update_lr, self.config.update_tol)
         with torch.no_grad():
             self.losses = self.window_losses(self.candidates)
             return pick(self.candidates, self.losses)

@@ -10,10 +10,11 @@ from IPython.display import display
 
 from . import aliasing, viz
 from .analysis import NOISE_LEVELS, noise_sensitivity
-from .control import LQR, MPC
+from .envs import make_env
 from .envs.moving_block import MovingBlock
-from .tracking import TRACKER_SEARCH, LatentTracker
-from .trials import closed_loop, rod_lqr_trials
+from .protocols import moving_block, rod
+from .tracking import TRACKER, LatentTracker, TrackerConfig
+from .trials import closed_loop
 
 
 def redraw_into(out: W.Output, draw) -> None:
@@ -55,8 +56,7 @@ def controlled_trial(env: MovingBlock, model, start, goal, q1: float = 1.0, q2: 
                      controller: str = "lqr", steps: int = 10, seed: int = 0) -> dict:
     """One closed-loop trial from `start` to `goal` (states (2,)) with Q = diag(q1, q2), R = r I;
     returns tv.closed_loop's trajectory plus the final pose error under "error"."""
-    Q = np.diag([q1, q2])
-    ctrl = LQR(model, Q=Q, r=r) if controller == "lqr" else MPC(model, horizon=10, Q=Q, r=r)
+    ctrl = moving_block.controller(model, controller, r=r, Q=np.diag([q1, q2]))
     result = closed_loop(env, model, ctrl, np.atleast_2d(start), np.atleast_2d(goal), steps, seed=seed)
     return {**result.trajectory, "error": float(result.errors[0])}
 
@@ -95,11 +95,11 @@ def control_explorer(env: MovingBlock, model, start=(15, 5), goal=(5, 0)) -> W.W
     return W.VBox([W.HBox([sx, sy, gx, gy]), W.HBox([q1, q2, r]), W.HBox([which, step]), out])
 
 
-def tracked_trajectory(model, data, index: int, n_candidates: int = TRACKER_SEARCH.n_candidates, seed: int = 0) -> dict:
-    """Track trajectory `index` of `data` with a LatentTracker and record, per time t:
-    candidates (T+1, K, n_z), chosen latents (T+1, n_z), and the decoded prediction of x_{t+1}
-    from the chosen latent and u_t, (T, *obs_shape)."""
-    tracker = LatentTracker(model, n_candidates=n_candidates, seed=seed)
+def tracked_trajectory(model, data, index: int, tracker: TrackerConfig = TRACKER) -> dict:
+    """Track trajectory `index` of `data` with a LatentTracker (configured by `tracker`) and
+    record, per time t: candidates (T+1, K, n_z), chosen latents (T+1, n_z), and the decoded
+    prediction of x_{t+1} from the chosen latent and u_t, (T, *obs_shape)."""
+    tracker = LatentTracker(model, tracker)
     obs, actions = data.obs[index:index + 1], data.actions[index:index + 1]
     chosen, candidates = [tracker.reset(obs[:, 0])], [tracker.candidates]
     for t in range(data.horizon):
@@ -141,7 +141,7 @@ def rod_pose(worlds: dict, sensor: str, x: float, y: float, theta: float):
     env, state = worlds[sensor], np.array([x, y, theta])
     others = aliasing.sharing_poses(env, state)
     fig, axes = plt.subplots(1, 3, figsize=(10, 3.6), width_ratios=(1.3, 1, 1))
-    viz.draw_rod_scene(env, state, ax=axes[0], others=others)
+    env.draw(state, ax=axes[0], others=others)
     viz.draw_imprints(env.observe(state[None])[0], axes=axes[1:])
     fig.tight_layout()
     return fig, others
@@ -173,8 +173,9 @@ def rod_pose_explorer(worlds: dict) -> W.Widget:
 def rod_trial(models: dict, sensor: str, diameter: float, start, steps: int = 20, r: float = 0.1) -> dict:
     """One LQR trial of the `sensor`'s model on a rod of `diameter` mm from `start` (3,) to the
     goal pose; tv.closed_loop's trajectory plus "error" (final pose error, mm) and "env"."""
-    trial = rod_lqr_trials(models[sensor], sensor, diameter, steps=steps, r=r, starts=np.atleast_2d(start))
-    return {**trial["result"].trajectory, "error": float(trial["pose"][0]), "env": trial["env"]}
+    env = make_env("rod", sensor=sensor, rod_diameter_mm=diameter)
+    trial = rod.lqr_trials(env, models[sensor], steps=steps, r=r, starts=np.atleast_2d(start))
+    return {**trial.trajectory, "error": float(trial.errors[0]), "env": env}
 
 
 def rod_control_explorer(models: dict, start=(-12.0, 5.0, 0.6)) -> W.Widget:
@@ -209,7 +210,7 @@ def rod_control_explorer(models: dict, start=(-12.0, 5.0, 0.6)) -> W.Widget:
 
 def cartpole_trial_explorer(env, results: dict, trial: int = 0) -> W.Widget:
     """A slider over the steps of one cartpole trial and a toggle between methods: the scene,
-    the imprints and the pole angle at each step. results: {method name: CartpoleResult}."""
+    the imprints and the pole angle at each step. results: {method name: the cartpole's Trials}."""
     method = W.ToggleButtons(options=list(results), description="low level")
     t = W.IntSlider(0, min=0, max=max(int(results[method.value].steps[trial]) - 1, 0), description="step",
                     continuous_update=False)
@@ -217,8 +218,8 @@ def cartpole_trial_explorer(env, results: dict, trial: int = 0) -> W.Widget:
 
     def draw():
         result = results[method.value]
-        print(f"relative pose seen: {np.round(result.poses[trial, t.value], 2)} (goal {env.goal_state}); "
-              f"pole angle {result.tilts[trial, t.value]:+.3f} rad")
+        print(f"relative pose seen: {np.round(result.trajectory['poses'][trial, t.value], 2)} (goal {env.goal_state}); "
+              f"pole angle {result.trajectory['tilts'][trial, t.value]:+.3f} rad")
         return viz.plot_cartpole_frame(env, result, trial, t.value)
 
     def new_method(_):

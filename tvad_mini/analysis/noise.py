@@ -17,7 +17,7 @@ def noise_sensitivity(models: dict, levels=NOISE_LEVELS, n_entries: int = 500, s
     """Table 5 (appendix B.1.2): recover known codebook entries from noisy starts.
 
     For each decoder-only model, a seeded sample of n_entries codebook entries z_gth (VAD:
-    the means mu_i) starts the gradient search (`inference.refine`, one candidate, against
+    the means mu_i) starts the gradient search (`models.search.refine`, one candidate, against
     the entry's training observation x_gth) at z_gth + level * std * eps, std the codebook's
     per-dimension std, eps ~ N(0, I) (the same eps for every level and model). Per level:
       "latent": mean over entries of sum_d ((z*_d - z_gth_d) / std_d)^2, the squared L2

@@ -2,14 +2,14 @@
 grasp, and survival statistics.
 
 Each check compares a student's function with the library's (envs.cartpole and
-trials.CartpoleResult) and raises CheckFailed with a plain-words message."""
+protocols.cartpole's Trials) and raises CheckFailed with a plain-words message."""
 from __future__ import annotations
 
 import numpy as np
 import pymunk
 
 from ..envs import cartpole, make_env
-from ..trials import cartpole_trials
+from ..protocols.cartpole import cartpole_trials
 from .grading import CheckFailed, check_against_reference, describe_difference
 
 
@@ -62,11 +62,11 @@ def check_friction_grasp(make_grasp, seed: int = 0) -> int:
 
 def check_survival_curve(survival_curve, seed: int = 0) -> int:
     """survival_curve(steps (n,), max_steps) -> (max_steps + 1,) must give, for t = 0 ..
-    max_steps, the fraction of trials that survived t steps or more (CartpoleResult.alive)."""
+    max_steps, the fraction of trials that survived t steps or more (Trials.alive)."""
     world = make_env("cartpole", sensor="bubbles")
     results = [cartpole_trials(world, "none", n_trials=12, max_steps=60, seed=seed),
                cartpole_trials(world, "oracle", n_trials=3, max_steps=20, seed=seed)]
-    cases = [(result.steps, result.poses.shape[1], result) for result in results]
+    cases = [(result.steps, result.horizon, result) for result in results]
     cases.append((np.array([0, 3, 3, 7]), 8, None))
     got = np.asarray(survival_curve(np.array([0, 3, 3, 7]), 8), dtype=float)
     if got.shape == (9,) and got[0] != 1.0:

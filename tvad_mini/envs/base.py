@@ -25,9 +25,15 @@ def sampler(n, rng) -> tuple[int, np.random.Generator]:
 class Env:
     """A batched world: every method takes and returns arrays with a leading batch axis n.
 
-    Subclasses set `name`, `state_dim`, `action_dim`, `obs_shape`, `action_low`, `action_high`
-    and implement `sample_states`, `observe`, `step` and `pose_error`. `settings` holds the
-    keyword arguments the world was made with (make_env(name, **settings) makes it again).
+    Everything a protocol, an analysis or a widget may use of a world is declared here, and
+    every world sets or implements all of it: `name`, `state_dim`, `action_dim`, `obs_shape`,
+    the action box `action_low`/`action_high` and the state box `state_low`/`state_high`
+    (each (dim,)), the aliasing scales `distinct` and `scan_step` (each (state_dim,): two
+    states this far apart in one coordinate are different; the aliasing scan's grid), and
+    `check_states`, `sample_states`, `sample_actions_in_bounds`, `observe`, `step`,
+    `pose_error`, `goal_states` (the goals of the world's control protocol) and `draw` (the
+    scene at a state, on matplotlib axes). `settings` holds the keyword arguments the world
+    was made with (make_env(name, **settings) makes it again).
     """
 
     name: str
@@ -36,6 +42,10 @@ class Env:
     obs_shape: tuple[int, ...]
     action_low: np.ndarray
     action_high: np.ndarray
+    state_low: np.ndarray
+    state_high: np.ndarray
+    distinct: np.ndarray
+    scan_step: np.ndarray
     discrete: bool = False
 
     @property
@@ -47,8 +57,20 @@ class Env:
         """Every state of a discrete world, (n_states, state_dim)."""
         raise NotImplementedError(f"{self.name} is continuous: it has no finite list of states")
 
+    def check_states(self, states, name: str = "states") -> np.ndarray:
+        """`states` validated: (n, state_dim) inside the state box; ValueError naming `name`."""
+        raise NotImplementedError
+
     def sample_states(self, n: int, rng) -> np.ndarray:
         """n states drawn uniformly, (n, state_dim)."""
+        raise NotImplementedError
+
+    def goal_states(self, n: int, rng) -> np.ndarray:
+        """n goals of the world's control protocol, (n, state_dim)."""
+        raise NotImplementedError
+
+    def draw(self, state, ax=None, **options):
+        """The scene at `state` (state_dim,) on matplotlib axes `ax` (new ones if None); returns ax."""
         raise NotImplementedError
 
     def sample_actions(self, n: int, rng) -> np.ndarray:

@@ -26,8 +26,8 @@ import numpy as np
 import pymunk
 
 from ..arrays import as_array
-from .base import Env, as_rng
-from .rod import RodGrasp
+from .base import as_rng
+from .rod import RodGrasp, draw_space
 
 NEWTON = 1000.0                         # kg mm / s^2
 GRAVITY = -9810.0                       # mm / s^2
@@ -35,6 +35,8 @@ DT = 0.004                              # s, one physics substep
 CART_KG, POLE_KG = 0.5, 0.03
 CART_SIZE = (60.0, 30.0)                # mm; the cart's centre runs along the rail at RAIL_Y
 RAIL_Y, RAIL_HALF_LENGTH = 15.0, 300.0
+HINGE_HEIGHT = RAIL_Y + CART_SIZE[1] / 2  # mm: the pole's lower cap centre, on top of the cart at rest
+GROUND_RADIUS = 1.0                     # mm: the ground is a segment this thick around y = 0
 DRIVE_FORCE = 200 * NEWTON
 FRICTION, SQUEEZE = 0.5, 5 * NEWTON     # mu, and the normal force of each pad
 GRASP_FORCE = FRICTION * 2 * SQUEEZE    # 5 N
@@ -60,52 +62,44 @@ def relative_pose(gripper: pymunk.Body, pole: pymunk.Body) -> np.ndarray:
     return np.array([x, y, wrap(gripper.angle - pole.angle)])
 
 
-class TactileCartpole(Env):
-    """The tactile cartpole seen through the rod world's sensor: states, actions, imprints and
-    pose errors are the rod world's (`self.rod`); `trial(seed)` builds one physics trial."""
+class TactileCartpole(RodGrasp):
+    """The tactile cartpole seen through the rod world's sensor: a rod world (states, actions,
+    imprints, pose errors, aliasing scales) whose goal is GOAL_STATE, and whose `trial(seed)`
+    builds one physics trial. Its `step` is the rod world's, the low level's regrasp; a whole
+    cartpole step is a CartpoleTrial's perturb, regrasp and turn."""
 
     name = "cartpole"
-    state_dim = 3
-    action_dim = 3
 
     def __init__(self, sensor: str = "bubbles", rod_diameter_mm: float = 20.0):
-        self.rod = RodGrasp(sensor, rod_diameter_mm)
-        self.sensor, self.obs_shape = self.rod.sensor, self.rod.obs_shape
-        self.action_low, self.action_high = self.rod.action_low, self.rod.action_high
-        self.state_low, self.state_high = self.rod.state_low, self.rod.state_high
+        super().__init__(sensor, rod_diameter_mm)
+        if self.radius >= HINGE_HEIGHT - GROUND_RADIUS:
+            raise ValueError(f"rod_diameter_mm must be below {2 * (HINGE_HEIGHT - GROUND_RADIUS):g} for the cartpole: "
+                             f"the pole is hinged {HINGE_HEIGHT:g} mm above the ground at its lower cap's centre, so a "
+                             f"thicker one rests in the ground; got {rod_diameter_mm!r}")
         self.goal_state = GOAL_STATE.copy()
-
-    @property
-    def settings(self) -> dict:
-        return self.rod.settings
-
-    def sample_states(self, n: int, rng) -> np.ndarray:
-        return self.rod.sample_states(n, rng)
-
-    def sample_actions_in_bounds(self, states, rng) -> np.ndarray:
-        return self.rod.sample_actions_in_bounds(states, rng)
-
-    def check_states(self, states, name: str = "states") -> np.ndarray:
-        return self.rod.check_states(states, name)
-
-    def observe(self, states) -> np.ndarray:
-        return self.rod.observe(states)
-
-    def step(self, states, actions) -> np.ndarray:
-        """The low level's regrasp, as in the rod world: s' = clip(s + clip(u, U), S)."""
-        return self.rod.step(states, actions)
-
-    def pose_error(self, states, goals) -> np.ndarray:
-        return self.rod.pose_error(states, goals)
 
     def touches(self, states) -> np.ndarray:
         """Whether the rod presses into the pads at all at each pose (n,) bool."""
-        return self.rod.penetration(states).reshape(len(states), -1).max(axis=1) > 0
+        states = self.check_states(states)
+        return self.penetration(states).reshape(len(states), -1).max(axis=1, initial=0.0) > 0
 
     def trial(self, seed) -> CartpoleTrial:
         """One trial's physics, cart at 0, pole upright, held at the goal pose; `seed` (an int
         >= 0 or a numpy Generator) draws its perturbations."""
         return CartpoleTrial(self, as_rng(seed, "seed"))
+
+    def draw(self, state=None, ax=None, cart: float = 0.0, tilt: float = 0.0, title: str | None = None):
+        """The cartpole's pymunk scene (world frame, mm): the cart on its rail at `cart` mm, the
+        pole tilted by `tilt` rad, the gripper's pads at the relative pose `state` (default the
+        goal)."""
+        import matplotlib.pyplot as plt
+        ax = plt.subplots(figsize=(3.2, 3.2))[1] if ax is None else ax
+        trial = self.trial(0)
+        trial.place(cart, tilt, self.goal_state if state is None else state)
+        draw_space(trial.space, ax)
+        ax.set(xlim=(cart - 110, cart + 110), ylim=(-10, 190), aspect="equal", xlabel="x [mm]", ylabel="height [mm]",
+               title=title if title is not None else f"cart {cart:.1f} mm, pole {tilt:+.3f} rad")
+        return ax
 
 
 class CartpoleTrial:
@@ -118,10 +112,10 @@ class CartpoleTrial:
 
     def __init__(self, world: TactileCartpole, rng: np.random.Generator):
         self.world, self.rng = world, rng
-        rod = world.rod
+        rod = world
         self.space = space = pymunk.Space()
         space.gravity = (0.0, GRAVITY)
-        ground = pymunk.Segment(space.static_body, (-2 * RAIL_HALF_LENGTH, 0.0), (2 * RAIL_HALF_LENGTH, 0.0), 1.0)
+        ground = pymunk.Segment(space.static_body, (-2 * RAIL_HALF_LENGTH, 0.0), (2 * RAIL_HALF_LENGTH, 0.0), GROUND_RADIUS)
         ground.collision_type = GROUND
 
         self.driver = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
@@ -135,7 +129,7 @@ class CartpoleTrial:
         drive = pymunk.PivotJoint(self.driver, self.cart, (0.0, 0.0), (0.0, 0.0))
         drive.max_force = DRIVE_FORCE
 
-        self.hinge_height = RAIL_Y + CART_SIZE[1] / 2          # the pole's lower cap centre, at rest
+        self.hinge_height = HINGE_HEIGHT
         self.pole = pymunk.Body()
         self.pole.position = (0.0, self.hinge_height + rod.axis_end)
         capsule = pymunk.Segment(self.pole, (0.0, -rod.axis_end), (0.0, rod.axis_end), rod.radius)
@@ -241,7 +235,7 @@ class CartpoleTrial:
         the pole at `tilt` rad about its hinge, the pad centre at the relative pose `state` (3,)."""
         self.cart.position = self.driver.position = (float(cart), RAIL_Y)
         self.pole.angle = float(tilt)
-        self.pole.position = pymunk.Vec2d(cart, self.hinge_height) + pymunk.Vec2d(0.0, self.world.rod.axis_end).rotated(tilt)
+        self.pole.position = pymunk.Vec2d(cart, self.hinge_height) + pymunk.Vec2d(0.0, self.world.axis_end).rotated(tilt)
         for body in (self.cart, self.pole):
             self.space.reindex_shapes_for_body(body)
         self.regrasp(state)
@@ -253,7 +247,7 @@ class CartpoleTrial:
         Returns the estimated phi (rad)."""
         gx, gy, gtheta = self.world.goal_state
         phi = wrap(self.gripper.angle - gtheta)
-        hinge = self.gripper.position - pymunk.Vec2d(gx, gy + self.world.rod.axis_end).rotated(phi)
+        hinge = self.gripper.position - pymunk.Vec2d(gx, gy + self.world.axis_end).rotated(phi)
         omega = -phi / TURN_S
         arm = np.array(self.gripper.position - hinge)
         angles = omega * self.midpoints(TURN_S)        # the arm's turn at each substep's midpoint

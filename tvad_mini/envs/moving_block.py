@@ -24,6 +24,10 @@ class MovingBlock(Env):
     action_dim = 2
     action_low = np.array([-3.0, -3.0])
     action_high = np.array([3.0, 3.0])
+    state_low = np.array([0, 0])
+    state_high = np.array([grid - block_width, grid - block_height])      # (17, 8)
+    distinct = np.array([1, 1])                # states a cell apart are different
+    scan_step = np.array([1, 1])               # the aliasing scan visits every cell
 
     def __init__(self, window: str = "centre"):
         if window not in self.WINDOWS:
@@ -31,7 +35,6 @@ class MovingBlock(Env):
         self.window = window
         self.window_rows, self.window_cols = self.WINDOWS[window]
         self.obs_shape = (self.window_rows[1] - self.window_rows[0], self.window_cols[1] - self.window_cols[0])
-        self.state_high = np.array([self.grid - self.block_width, self.grid - self.block_height])
 
     @property
     def settings(self) -> dict:
@@ -47,6 +50,20 @@ class MovingBlock(Env):
         """n states drawn uniformly with replacement, (n, 2) int64."""
         n, rng = sampler(n, rng)
         return rng.integers(0, self.state_high + 1, size=(n, 2)).astype(np.int64)
+
+    def unaliased_states(self) -> np.ndarray:
+        """The states whose observation no other state shares, (m, 2) int64, in all_states' order."""
+        states = self.all_states()
+        _, inverse, counts = np.unique(self.observe(states).reshape(len(states), -1), axis=0,
+                                       return_inverse=True, return_counts=True)
+        return states[counts[inverse.ravel()] == 1]
+
+    def goal_states(self, n: int, rng) -> np.ndarray:
+        """The Table 1 protocol's goals: n states drawn uniformly among the unaliased ones
+        (an observation no other state shares), (n, 2) int64."""
+        n, rng = sampler(n, rng)
+        unaliased = self.unaliased_states()
+        return unaliased[rng.integers(0, len(unaliased), n)]
 
     def sample_actions(self, n: int, rng) -> np.ndarray:
         """n integer actions uniform in [-3, 3]^2, (n, 2) float64."""
@@ -108,3 +125,19 @@ class MovingBlock(Env):
         if len(goals) != len(states):
             raise ValueError(f"goals must have one row per state: got {len(goals)} for {len(states)}")
         return np.abs(states - goals).sum(axis=1).astype(np.float64)
+
+    def draw(self, state, ax=None, others=(), title: str | None = None):
+        """The full 20x20 grid with the block at `state` (x, y), the sensed window outlined in
+        blue and, dashed, any `others` states (e.g. the states aliased with this one)."""
+        import matplotlib.pyplot as plt
+        from matplotlib.patches import Rectangle
+        ax = plt.subplots(figsize=(3.2, 3.2))[1] if ax is None else ax
+        state = self.check_states(np.reshape(state, (1, 2)), "state")[0]
+        ax.imshow(self.render(state[None])[0], cmap="Oranges", vmin=0, vmax=1.6, extent=(0, self.grid, self.grid, 0))
+        for other in np.asarray(others, dtype=float).reshape(-1, 2):
+            ax.add_patch(Rectangle(other, self.block_width, self.block_height, fill=False, ec="0.35", ls="--", lw=0.8))
+        (r0, r1), (c0, c1) = self.window_rows, self.window_cols
+        ax.add_patch(Rectangle((c0, r0), c1 - c0, r1 - r0, fill=False, ec="tab:blue", lw=2))
+        ax.set(xticks=range(0, self.grid + 1, 5), yticks=range(0, self.grid + 1, 5),
+               title=title if title is not None else f"state ({state[0]}, {state[1]})")
+        return ax

@@ -128,6 +128,11 @@ class RodGrasp(Env):
         n, rng = sampler(n, rng)
         return rng.uniform(self.state_low, self.state_high, size=(n, 3))
 
+    def goal_states(self, n: int, rng) -> np.ndarray:
+        """The rod protocol's goals: n copies of goal_state, (n, 3) float64 (rng unused)."""
+        n, _ = sampler(n, rng)
+        return np.repeat(self.goal_state[None], n, axis=0)
+
     def sample_actions_in_bounds(self, states, rng) -> np.ndarray:
         """Per state, an action uniform in the part of the action box that keeps the pose in
         the state box, (n, 3) float64."""
@@ -186,7 +191,7 @@ class RodGrasp(Env):
             raise ValueError(f"goals must have one row per state: got {len(goals)} for {len(states)}")
         return states - goals
 
-    # pymunk: the scene itself, and the reference renderer
+    # pymunk: the scene itself, its drawing, and the reference renderer
 
     def scene(self, state) -> tuple[pymunk.Space, pymunk.Body, pymunk.Segment]:
         """A pymunk Space with the rod (a static capsule in the rod frame) and the gripper (a
@@ -205,6 +210,36 @@ class RodGrasp(Env):
         space.reindex_shapes_for_body(gripper)
         return space, gripper, rod
 
+    def pad_outline(self, state) -> np.ndarray:
+        """The corners of the pad at `state` (3,) in the rod frame, (4, 2) mm."""
+        _, gripper, _ = self.scene(state)
+        return np.array([gripper.local_to_world(v) for v in next(iter(gripper.shapes)).get_vertices()])
+
+    def draw(self, state, ax=None, title: str | None = None, path=None, others=()):
+        """The pymunk scene at `state` (x, y, theta) drawn by pymunk's own DrawOptions: the rod
+        (static capsule) and the gripper's pads (kinematic), in the rod frame (mm); `path`
+        (m, 3) optionally traces the pad centre's earlier poses, and `others` (m, 3) marks other
+        pad poses (e.g. those that leave the same imprint): their centres, and the outlines of the
+        first and the last."""
+        import matplotlib.pyplot as plt
+        from matplotlib.patches import Polygon
+        ax = plt.subplots(figsize=(3.2, 3.2))[1] if ax is None else ax
+        space, gripper, _ = self.scene(state)
+        draw_space(space, ax)
+        others = np.asarray(others, dtype=float).reshape(-1, 3)
+        if len(others):
+            ax.plot(others[:, 0], others[:, 1], ".", c="k", ms=2, label="same imprint")
+            for other in others[[0, -1]]:
+                ax.add_patch(Polygon(self.pad_outline(other), fill=False, ec="k", ls=":", lw=0.8))
+        if path is not None:
+            path = np.asarray(path)
+            ax.plot(path[:, 0], path[:, 1], ".-", c="tab:red", lw=1, ms=3, label="pad centre")
+        tip = gripper.local_to_world((0, self.sensor.size[1] / 2))
+        ax.annotate("", xy=tip, xytext=gripper.position, arrowprops={"arrowstyle": "->", "color": "tab:blue"})
+        ax.set(xlim=(-50, 50), ylim=(-75, 85), aspect="equal", xlabel="x [mm]", ylabel="y [mm] (along the rod)",
+               title=title if title is not None else f"pose ({state[0]:.1f} mm, {state[1]:.1f} mm, {state[2]:.2f} rad)")
+        return ax
+
     def reference_penetration(self, states) -> np.ndarray:
         """`penetration` from pymunk: each pixel placed by the gripper body and measured by
         `Segment.point_query` (distance r - R), (n, rows, cols) mm. Slow: the test oracle."""
@@ -219,3 +254,14 @@ class RodGrasp(Env):
                 r = rod.point_query(point).distance + self.radius
                 out[k, i, j] = self.depth_from_squared_distance(np.array(r * r))
         return out
+
+
+def draw_space(space: pymunk.Space, ax) -> None:
+    """Draw a pymunk Space on matplotlib axes with pymunk's own DrawOptions (pymunk 7.4 marks
+    it deprecated; it works, and pymunk is pinned)."""
+    import warnings
+    import pymunk.matplotlib_util
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", "matplotlib_util.DrawOptions is deprecated", DeprecationWarning)
+        options = pymunk.matplotlib_util.DrawOptions(ax)
+    space.debug_draw(options)

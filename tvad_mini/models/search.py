@@ -12,7 +12,6 @@ from dataclasses import dataclass
 
 import torch
 
-from ..arrays import as_tensor
 from ..settings import Settings, count, positive, real
 from .codebook import Codebook
 from .decoder import Decoder
@@ -123,12 +122,12 @@ def pick(z: torch.Tensor, losses: torch.Tensor) -> torch.Tensor:
 
 def embed_search(decoder: Decoder, codebook: Codebook, obs, config: SearchConfig = SearchConfig()
                  ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """Inference search for each observation (B, *obs_shape).
+    """Inference search for each observation (B, *obs_shape), a float tensor already checked
+    (LatentModel.search checks what users pass).
 
     Returns the best latent (B, n_z), all refined candidates (B, K, n_z) and their losses
     (B, K). Deterministic given config.seed.
     """
-    obs = as_tensor(obs, "obs", decoder.obs_shape)
     gen = torch.Generator().manual_seed(config.seed)
     z0 = initial_candidates(codebook, obs, config, gen)
     z = refine(decoder, z0, obs, config.steps, config.lr, config.tol, config.patience)
