@@ -24,7 +24,7 @@ from .envs import make_env
 from .files import atomic_write
 from .protocols import moving_block as block_protocol, rod as rod_protocol
 from .protocols.cartpole import CARTPOLE_NOISE, CARTPOLE_REFERENCES, angle_error, cartpole_trials
-from .trials import starts_and_goals
+from .trials import closed_loop, starts_and_goals
 
 KINDS = ("ae", "e2c", "ad", "vad")
 SEEDS = (0, 1, 2, 3, 4)                     # the training seeds every table reports over (--quick: one)
