@@ -1,4 +1,5 @@
 """The exercise machinery and the problem-set checks."""
+import re
 from pathlib import Path
 
 import nbformat
@@ -28,6 +29,13 @@ def test_cli_check_reports_stale_exercises(tmp_path, capsys):
     assert "stale" in capsys.readouterr().out
     assert main(["exercises", "--exercises", str(tmp_path)]) == 0
     assert main(["exercises", "--check", "--exercises", str(tmp_path)]) == 0
+
+
+def passed(capsys) -> int:
+    """The number of test inputs that the check which just passed printed it agreed on."""
+    counts = re.findall(r"^Correct: .* agrees with the reference on (\d+) test inputs\.$", capsys.readouterr().out, re.M)
+    assert len(counts) == 1, "a passing check prints one Correct: line"
+    return int(counts[0])
 
 
 def notebook(*sources):
@@ -103,8 +111,9 @@ def observe_off_by_one(x, y):       # window one column too far left
     return grid[6:14, 3:15]
 
 
-def test_observe_state_check():
-    assert ps01_aliasing.check_observe_state(lambda x, y: env.observe([[x, y]])[0]) > 0
+def test_observe_state_check(capsys):
+    ps01_aliasing.check_observe_state(lambda x, y: env.observe([[x, y]])[0])
+    assert passed(capsys) == 43
     with pytest.raises(course.CheckFailed, match=r"observe_state\(0, 0\)|observe_state\(17, 8\)|entries differ"):
         ps01_aliasing.check_observe_state(observe_swapped)
     with pytest.raises(course.CheckFailed, match="entries differ"):
@@ -118,8 +127,9 @@ def classes_by_pixel_count(obs):     # plausible but wrong: equal area is not eq
     return [np.flatnonzero(counts == c) for c in np.unique(counts)]
 
 
-def test_aliasing_classes_check():
-    assert ps01_aliasing.check_aliasing_classes(aliasing.aliasing_classes) == 3
+def test_aliasing_classes_check(capsys):
+    ps01_aliasing.check_aliasing_classes(aliasing.aliasing_classes)
+    assert passed(capsys) == 3
     with pytest.raises(course.CheckFailed, match="have different observations but you put them in one class"):
         ps01_aliasing.check_aliasing_classes(classes_by_pixel_count)
     with pytest.raises(course.CheckFailed, match="same observation but you put them in different classes"):
@@ -138,8 +148,9 @@ def floor_without_actions(data, history):     # forgets that the action is an in
     return float(((targets - means[ids]) ** 2).mean())
 
 
-def test_encoder_floor_check():
-    assert ps01_aliasing.check_encoder_floor(aliasing.encoder_floor) == 9
+def test_encoder_floor_check(capsys):
+    ps01_aliasing.check_encoder_floor(aliasing.encoder_floor)
+    assert passed(capsys) == 9
     with pytest.raises(course.CheckFailed, match=r"encoder_floor\(<3 trajectories of 6 steps>, 1\) is not right"):
         ps01_aliasing.check_encoder_floor(floor_without_actions)
     with pytest.raises(course.CheckFailed, match="Hint: group the transitions"):   # all transitions, ignoring history
@@ -148,8 +159,9 @@ def test_encoder_floor_check():
 
 # ---------------------------------------------------------------- problem set 02 checks
 
-def test_predicted_gaussian_check():
-    assert ps02_vad_loss.check_predicted_gaussian(ps02_vad_loss.reference_predicted_gaussian) == 8
+def test_predicted_gaussian_check(capsys):
+    ps02_vad_loss.check_predicted_gaussian(ps02_vad_loss.reference_predicted_gaussian)
+    assert passed(capsys) == 8
     with pytest.raises(course.CheckFailed, match="cov_hat"):          # A^T Sigma A instead of A Sigma A^T
         ps02_vad_loss.check_predicted_gaussian(lambda A, B, m, v, u: (m @ A.T + u @ B.T, A.T @ torch.diag_embed(v) @ A))
     with pytest.raises(course.CheckFailed, match="mean_hat"):         # A z without transposing for row vectors
@@ -158,18 +170,20 @@ def test_predicted_gaussian_check():
         ps02_vad_loss.check_predicted_gaussian(lambda A, B, m, v, u: m)
 
 
-def test_gaussian_kl_check():
+def test_gaussian_kl_check(capsys):
     def kl(mp, cp, mq, cq):
         return kl_divergence(MultivariateNormal(mp, cp), MultivariateNormal(mq, cq))
-    assert ps02_vad_loss.check_gaussian_kl(kl) == 5
+    ps02_vad_loss.check_gaussian_kl(kl)
+    assert passed(capsys) == 5
     with pytest.raises(course.CheckFailed, match="gaussian_kl"):       # the KL the wrong way round
         ps02_vad_loss.check_gaussian_kl(lambda mp, cp, mq, cq: kl(mq, cq, mp, cp))
     with pytest.raises(course.CheckFailed, match="Hint: KL"):          # forgets the log-determinants
         ps02_vad_loss.check_gaussian_kl(lambda mp, cp, mq, cq: kl(mp, cp, mq, cq) - 0.5 * (torch.logdet(cq) - torch.logdet(cp)))
 
 
-def test_vad_loss_terms_check():
-    assert ps02_vad_loss.check_vad_loss_terms(ps02_vad_loss.reference_vad_terms) == 4
+def test_vad_loss_terms_check(capsys):
+    ps02_vad_loss.check_vad_loss_terms(ps02_vad_loss.reference_vad_terms)
+    assert passed(capsys) == 4
 
     def reg_without_half(decoder, A, B, batch):
         terms = ps02_vad_loss.reference_vad_terms(decoder, A, B, batch)
@@ -193,24 +207,26 @@ def riccati(A, B, Q, R, S):
     return Q + A.T @ S @ A - A.T @ S @ B @ np.linalg.solve(R + B.T @ S @ B, B.T @ S @ A)
 
 
-def test_dare_iteration_check():
+def test_dare_iteration_check(capsys):
     import control
-    assert ps04_lqr_mpc.check_dare_iteration(lambda A, B, Q, R: control.dare(A, B, Q, R)[0]) == 5
+    ps04_lqr_mpc.check_dare_iteration(lambda A, B, Q, R: control.dare(A, B, Q, R)[0])
+    assert passed(capsys) == 5
     with pytest.raises(course.CheckFailed, match="dare_iteration"):           # one step is not the fixed point
         ps04_lqr_mpc.check_dare_iteration(lambda A, B, Q, R: riccati(A, B, Q, R, Q))
     with pytest.raises(course.CheckFailed, match="Hint"):                    # control.dare's order mixed up: L is K
         ps04_lqr_mpc.check_dare_iteration(lambda A, B, Q, R: control.dare(A, B, Q, R)[2])
 
 
-def test_lqr_step_check():
-    assert ps04_lqr_mpc.check_lqr_step(lambda K, z, g, lo, hi: np.clip(-(z - g) @ K.T, lo, hi)) == 4
+def test_lqr_step_check(capsys):
+    ps04_lqr_mpc.check_lqr_step(lambda K, z, g, lo, hi: np.clip(-(z - g) @ K.T, lo, hi))
+    assert passed(capsys) == 4
     with pytest.raises(course.CheckFailed, match="entries differ"):           # forgets the box
         ps04_lqr_mpc.check_lqr_step(lambda K, z, g, lo, hi: -(z - g) @ K.T)
     with pytest.raises(course.CheckFailed, match="entries differ"):           # K applied the wrong way round
         ps04_lqr_mpc.check_lqr_step(lambda K, z, g, lo, hi: np.clip(-(z - g) @ K, lo, hi))
 
 
-def test_mpc_action_check():
+def test_mpc_action_check(capsys):
     from tvad_mini.control import latent_lqr, lqr_actions, mpc_actions, mpc_problem
 
     def library(A, B, Q, R, S, z0, goal, horizon, lo, hi):
@@ -219,7 +235,9 @@ def test_mpc_action_check():
     def unconstrained(A, B, Q, R, S, z0, goal, horizon, lo, hi):     # no box: plain LQR
         return lqr_actions(latent_lqr(A, B, Q, R)[0], z0[None], goal[None], -1e9, 1e9)[0]
 
-    assert ps04_lqr_mpc.check_mpc_action(library) == 3
+    ps04_lqr_mpc.check_mpc_action(library)
+
+    assert passed(capsys) == 3
     with pytest.raises(course.CheckFailed, match="mpc_action"):
         ps04_lqr_mpc.check_mpc_action(unconstrained)
 
@@ -231,8 +249,9 @@ def bce_losses(decoder, z, obs):
     return torch.nn.functional.binary_cross_entropy_with_logits(logits, obs[:, None].expand_as(logits), reduction="none")
 
 
-def test_candidate_losses_check():
-    assert ps03_inference_by_search.check_candidate_losses(lambda d, z, obs: bce_losses(d, z, obs).sum((-2, -1))) == 3
+def test_candidate_losses_check(capsys):
+    ps03_inference_by_search.check_candidate_losses(lambda d, z, obs: bce_losses(d, z, obs).sum((-2, -1)))
+    assert passed(capsys) == 3
     with pytest.raises(course.CheckFailed, match="entries differ"):      # the mean over pixels, not the sum
         ps03_inference_by_search.check_candidate_losses(lambda d, z, obs: bce_losses(d, z, obs).mean((-2, -1)))
     with pytest.raises(course.CheckFailed, match="entries differ"):      # BCE on logits as if they were probabilities
@@ -249,22 +268,25 @@ def adam_search(decoder, z0, obs, steps, lr, reduce=torch.sum, optimizer=torch.o
     return z.detach()
 
 
-def test_search_check():
-    assert ps03_inference_by_search.check_search(adam_search) == 3
+def test_search_check(capsys):
+    ps03_inference_by_search.check_search(adam_search)
+    assert passed(capsys) == 3
     with pytest.raises(course.CheckFailed, match="Hint: one torch.optim.Adam"):   # plain gradient descent
         ps03_inference_by_search.check_search(lambda *a: adam_search(*a, optimizer=torch.optim.SGD))
     with pytest.raises(course.CheckFailed, match="search"):                       # one step too few
         ps03_inference_by_search.check_search(lambda d, z, obs, steps, lr: adam_search(d, z, obs, max(steps - 1, 0), lr))
 
 
-def test_nearest_entries_check():
+def test_nearest_entries_check(capsys):
     def nearest(train_obs, obs, n):
         return ps03_inference_by_search.reference_nearest_entries(train_obs, obs, n)
-    assert ps03_inference_by_search.check_nearest_entries(nearest) == 3
+    ps03_inference_by_search.check_nearest_entries(nearest)
+    assert passed(capsys) == 3
     # ties broken differently (the last of the equally near entries) are also right
-    assert ps03_inference_by_search.check_nearest_entries(
+    ps03_inference_by_search.check_nearest_entries(
         lambda tr, obs, n: torch.cdist(obs.flatten(1), tr.flatten(1)).flip(1).topk(n, dim=1, largest=False).indices
-        .neg().add(len(tr) - 1)) == 3
+        .neg().add(len(tr) - 1))
+    assert passed(capsys) == 3
     with pytest.raises(course.CheckFailed, match="not right"):                    # the farthest instead
         ps03_inference_by_search.check_nearest_entries(lambda tr, obs, n: torch.cdist(obs.flatten(1), tr.flatten(1)).topk(n, dim=1).indices)
     with pytest.raises(course.CheckFailed, match="same entry twice"):
@@ -275,17 +297,19 @@ def test_nearest_entries_check():
 
 # ---------------------------------------------------------------- problem set 05 checks
 
-def test_noise_start_check():
-    assert ps05_latent_analysis.check_noise_start(lambda c, z, level, eps: z + level * c.std(0) * eps) == 3
+def test_noise_start_check(capsys):
+    ps05_latent_analysis.check_noise_start(lambda c, z, level, eps: z + level * c.std(0) * eps)
+    assert passed(capsys) == 3
     with pytest.raises(course.CheckFailed, match="dispersion"):                   # one scale for all dimensions
         ps05_latent_analysis.check_noise_start(lambda c, z, level, eps: z + level * c.std() * eps)
     with pytest.raises(course.CheckFailed, match="noise_start"):                  # noise not scaled at all
         ps05_latent_analysis.check_noise_start(lambda c, z, level, eps: z + level * eps)
 
 
-def test_neighbour_preservation_check():
+def test_neighbour_preservation_check(capsys):
     from tvad_mini.analysis import neighbour_preservation
-    assert ps05_latent_analysis.check_neighbour_preservation(lambda s, z, k: neighbour_preservation(s, z, k, n_points=None)) == 4
+    ps05_latent_analysis.check_neighbour_preservation(lambda s, z, k: neighbour_preservation(s, z, k, n_points=None))
+    assert passed(capsys) == 4
     with pytest.raises(course.CheckFailed, match="k nearest OTHER points"):       # counts each point as its own neighbour
         def with_self(s, z, k):
             knn = lambda x: np.argsort(np.linalg.norm(x[:, None] - x[None], axis=-1), axis=1)[:, :k]  # noqa: E731
@@ -293,9 +317,10 @@ def test_neighbour_preservation_check():
         ps05_latent_analysis.check_neighbour_preservation(with_self)
 
 
-def test_median_time_check():
+def test_median_time_check(capsys):
     from tvad_mini.analysis import median_time
-    assert ps05_latent_analysis.check_median_time(lambda fn, r, clock: median_time(fn, r, clock=clock)[0]) == 3
+    ps05_latent_analysis.check_median_time(lambda fn, r, clock: median_time(fn, r, clock=clock)[0])
+    assert passed(capsys) == 3
 
     def no_warm_up(fn, repeats, clock):
         times = []
@@ -333,30 +358,34 @@ def capsule_penetration(points, radius, half_length, depth, round_ends=True):
     return np.where(r < radius, np.maximum(chord - (radius - depth), 0.0), 0.0)
 
 
-def test_ps06_capsule_penetration_rejects_an_endless_rod():
-    assert ps06_rod.check_capsule_penetration(capsule_penetration) == 3
+def test_ps06_capsule_penetration_rejects_an_endless_rod(capsys):
+    ps06_rod.check_capsule_penetration(capsule_penetration)
+    assert passed(capsys) == 3
     with pytest.raises(course.CheckFailed, match="capsule_penetration.*round"):       # an infinite cylinder
         ps06_rod.check_capsule_penetration(lambda *a: capsule_penetration(*a, round_ends=False))
     with pytest.raises(course.CheckFailed, match="entries differ"):                  # forgot R - depth
         ps06_rod.check_capsule_penetration(lambda p, r, h, d: capsule_penetration(p, r, h, r))
 
 
-def test_ps06_pose_error_rejects_the_printed_formula_and_a_thin_rod():
+def test_ps06_pose_error_rejects_the_printed_formula_and_a_thin_rod(capsys):
     def pose_error(states, goals, diameter, r_g=None, squared=True):
         r_g = np.sqrt(120.0 ** 2 / 12 + (diameter / 2) ** 2 / 4) if r_g is None else r_g
         d = states - goals
         angle = (r_g * d[:, 2]) ** 2 if squared else r_g * d[:, 2] ** 2
         return np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2 + angle)
 
-    assert ps06_rod.check_pose_error(pose_error) == 3
+    ps06_rod.check_pose_error(pose_error)
+
+    assert passed(capsys) == 3
     with pytest.raises(course.CheckFailed, match="radius of gyration"):               # eq. (6) as printed
         ps06_rod.check_pose_error(lambda s, g, d: pose_error(s, g, d, squared=False))
     with pytest.raises(course.CheckFailed, match="radius of gyration"):               # a thin rod, L / sqrt(12)
         ps06_rod.check_pose_error(lambda s, g, d: pose_error(s, g, d, r_g=120.0 / np.sqrt(12)))
 
 
-def test_ps06_along_axis_aliasing_rejects_comparing_a_pose_with_itself():
-    assert ps06_rod.check_along_axis_aliasing(lambda env, states: aliasing.axis_aliasing(env, states, 1)) == 2
+def test_ps06_along_axis_aliasing_rejects_comparing_a_pose_with_itself(capsys):
+    ps06_rod.check_along_axis_aliasing(lambda env, states: aliasing.axis_aliasing(env, states, 1))
+    assert passed(capsys) == 2
 
     def with_itself(env, states):
         line = aliasing.scan_line(env, 1)
@@ -371,20 +400,22 @@ def test_ps06_along_axis_aliasing_rejects_comparing_a_pose_with_itself():
         ps06_rod.check_along_axis_aliasing(with_itself)
 
 
-def test_ps07_relative_pose_rejects_world_offsets_and_unwrapped_angles():
+def test_ps07_relative_pose_rejects_world_offsets_and_unwrapped_angles(capsys):
     def relative_pose(gripper, pole, frame=True, wrap=True):
         x, y = pole.world_to_local(gripper.position) if frame else gripper.position - pole.position
         theta = gripper.angle - pole.angle
         return np.array([x, y, (theta + np.pi) % (2 * np.pi) - np.pi if wrap else theta])
 
-    assert ps07_cartpole.check_relative_pose(relative_pose) == 5
+    ps07_cartpole.check_relative_pose(relative_pose)
+
+    assert passed(capsys) == 5
     with pytest.raises(course.CheckFailed, match="pole's frame"):
         ps07_cartpole.check_relative_pose(lambda g, p: relative_pose(g, p, frame=False))
     with pytest.raises(course.CheckFailed, match="wrapped"):
         ps07_cartpole.check_relative_pose(lambda g, p: relative_pose(g, p, wrap=False))
 
 
-def test_ps07_friction_grasp_rejects_a_spring_back_and_newtons():
+def test_ps07_friction_grasp_rejects_a_spring_back_and_newtons(capsys):
     def make_grasp(gripper, pole, bias=0.0, newton=1000.0):
         slide = pymunk.PivotJoint(gripper, pole, gripper.position)
         twist = pymunk.GearJoint(gripper, pole, pole.angle - gripper.angle, 1.0)
@@ -392,7 +423,9 @@ def test_ps07_friction_grasp_rejects_a_spring_back_and_newtons():
         slide.max_bias = twist.max_bias = bias
         return [twist, slide]                         # any order
 
-    assert ps07_cartpole.check_friction_grasp(make_grasp) == 3
+    ps07_cartpole.check_friction_grasp(make_grasp)
+
+    assert passed(capsys) == 3
     with pytest.raises(course.CheckFailed, match="max_bias = 0"):        # the default max_bias pulls back
         ps07_cartpole.check_friction_grasp(lambda g, p: make_grasp(g, p, bias=float("inf")))
     with pytest.raises(course.CheckFailed, match="1000 kg mm"):          # limits in N, not the scene's units
@@ -401,11 +434,13 @@ def test_ps07_friction_grasp_rejects_a_spring_back_and_newtons():
         ps07_cartpole.check_friction_grasp(lambda g, p: [5000.0, 75000.0])
 
 
-def test_ps07_survival_curve_rejects_an_off_by_one():
+def test_ps07_survival_curve_rejects_an_off_by_one(capsys):
     def curve(steps, max_steps, strict=False):
         steps = np.asarray(steps)
         return np.array([np.mean(steps > t if strict else steps >= t) for t in range(max_steps + 1)])
 
-    assert ps07_cartpole.check_survival_curve(curve) == 3
+    ps07_cartpole.check_survival_curve(curve)
+
+    assert passed(capsys) == 3
     with pytest.raises(course.CheckFailed, match="every trial is alive"):
         ps07_cartpole.check_survival_curve(lambda s, m: curve(s, m, strict=True))

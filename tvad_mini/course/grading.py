@@ -40,10 +40,10 @@ def describe_difference(got, want, atol: float = 1e-6, rtol: float = 1e-5) -> st
 
 
 def check_against_reference(student, reference, cases, name: str, hint: str = "",
-                            difference=describe_difference) -> int:
+                            difference=describe_difference) -> None:
     """Call `student` and `reference` on each case (a tuple of arguments) and raise CheckFailed
-    at the first case where `difference(got, want)` reports a difference. Returns the number
-    of cases checked."""
+    at the first case where `difference(got, want)` reports a difference; print "Correct: ..."
+    with the number of cases when none does."""
     n = 0
     for args in cases:
         got, want = student(*args), reference(*args)
@@ -53,7 +53,6 @@ def check_against_reference(student, reference, cases, name: str, hint: str = ""
             raise CheckFailed(f"{name}({shown}) is not right: {problem}." + (f" Hint: {hint}" if hint else ""))
         n += 1
     print(f"Correct: {name} agrees with the reference on {n} test inputs.")
-    return n
 
 
 SMALL = 6   # arrays up to this many entries are shown with their values

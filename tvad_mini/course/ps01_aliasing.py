@@ -12,11 +12,11 @@ from ..envs import make_env
 from .grading import check_against_reference
 
 
-def check_observe_state(observe_state, n: int = 40, seed: int = 0) -> int:
+def check_observe_state(observe_state, n: int = 40, seed: int = 0) -> None:
     """observe_state(x, y) -> (8, 12) mask must equal the moving block's observation."""
     env = make_env("moving_block")
     states = np.concatenate([[[0, 0], env.state_high, [6, 3]], env.sample_states(n, seed)])
-    return check_against_reference(
+    check_against_reference(
         observe_state, lambda x, y: env.observe([[x, y]])[0],
         [(int(x), int(y)) for x, y in states], "observe_state",
         hint="x is the column and y the row of the block's top-left cell; the block is 3 wide and "
@@ -54,21 +54,21 @@ def _class_difference(got, want) -> str | None:
     return None
 
 
-def check_aliasing_classes(aliasing_classes, seed: int = 0) -> int:
+def check_aliasing_classes(aliasing_classes, seed: int = 0) -> None:
     """aliasing_classes(obs) must group item indices by identical observation."""
     env, rng = make_env("moving_block"), np.random.default_rng(seed)
     obs = env.observe(env.all_states())
     cases = [(obs,), (obs[rng.permutation(len(obs))],), (obs[rng.integers(0, len(obs), 50)],)]
-    return check_against_reference(aliasing_classes, aliasing.aliasing_classes, cases, "aliasing_classes",
-                                   hint="two items belong together exactly when every pixel is equal.",
-                                   difference=_class_difference)
+    check_against_reference(aliasing_classes, aliasing.aliasing_classes, cases, "aliasing_classes",
+                            hint="two items belong together exactly when every pixel is equal.",
+                            difference=_class_difference)
 
 
-def check_encoder_floor(encoder_floor, seed: int = 0) -> int:
+def check_encoder_floor(encoder_floor, seed: int = 0) -> None:
     """encoder_floor(data, history) must equal the reference on small random datasets."""
     env = make_env("moving_block")
     cases = [(collect(env, n, 6, seed + n), k) for n in (3, 20, 80) for k in (1, 2, 3)]
-    return check_against_reference(
+    check_against_reference(
         encoder_floor, aliasing.encoder_floor, cases, "encoder_floor",
         hint="group the transitions with t >= history - 1 by their last `history` observations AND "
              "actions; predict each group's mean next observation; average the squared error over "

@@ -36,7 +36,7 @@ def reference_predicted_gaussian(A, B, mean, var, u):
         return _dynamics(A, B).propagate(mean, torch.diag_embed(var), u)
 
 
-def check_predicted_gaussian(predicted_gaussian, n_cases: int = 8, seed: int = 0) -> int:
+def check_predicted_gaussian(predicted_gaussian, n_cases: int = 8, seed: int = 0) -> None:
     """predicted_gaussian(A, B, mean, var, u) -> (mean_hat, cov_hat) of the latent one step on."""
     rng = np.random.default_rng(seed)
     cases = []
@@ -54,18 +54,18 @@ def check_predicted_gaussian(predicted_gaussian, n_cases: int = 8, seed: int = 0
                 return f"{label}: {problem}"
         return None
 
-    return check_against_reference(predicted_gaussian, reference_predicted_gaussian, cases, "predicted_gaussian",
-                                   hint="the mean moves like a latent, A mean + B u; the covariance is A Sigma A^T "
-                                        "with Sigma = diag(var), and u adds no variance.", difference=difference)
+    check_against_reference(predicted_gaussian, reference_predicted_gaussian, cases, "predicted_gaussian",
+                            hint="the mean moves like a latent, A mean + B u; the covariance is A Sigma A^T "
+                                 "with Sigma = diag(var), and u adds no variance.", difference=difference)
 
 
-def check_gaussian_kl(gaussian_kl, seed: int = 0) -> int:
+def check_gaussian_kl(gaussian_kl, seed: int = 0) -> None:
     """gaussian_kl(mean_p, cov_p, mean_q, cov_q) -> KL(p || q) per row, against torch.distributions."""
     rng = np.random.default_rng(seed)
     cases = [(*_random_gaussians(rng, 6, n), *_random_gaussians(rng, 6, n)) for n in (2, 2, 3, 1)]
     p_equals_q = _random_gaussians(rng, 4, 2)
     cases.append((*p_equals_q, *p_equals_q))
-    return check_against_reference(
+    check_against_reference(
         gaussian_kl, lambda mp, cp, mq, cq: kl_divergence(MultivariateNormal(mp, cp), MultivariateNormal(mq, cq)),
         cases, "gaussian_kl",
         hint="KL(p||q) = 0.5 [tr(Sq^-1 Sp) + (mq - mp)^T Sq^-1 (mq - mp) - n + log det Sq - log det Sp], one value per row.")
@@ -98,7 +98,7 @@ def random_vad_batch(rng: np.random.Generator, b: int = 6, n_samples: int = 3) -
             "eps_t": t(rng.standard_normal((n_samples, b, 2))), "eps_hat": t(rng.standard_normal((n_samples, b, 2)))}
 
 
-def check_vad_loss_terms(vad_loss_terms, seed: int = 0) -> int:
+def check_vad_loss_terms(vad_loss_terms, seed: int = 0) -> None:
     """vad_loss_terms(decoder, A, B, batch) -> {"rec", "pred", "cons", "reg"} scalars."""
     rng = np.random.default_rng(seed)
     decoder = make_model("vad", make_env("moving_block")).decoder.double()
@@ -114,6 +114,6 @@ def check_vad_loss_terms(vad_loss_terms, seed: int = 0) -> int:
                 return f"the term {term!r} is off: {problem}"
         return None
 
-    return check_against_reference(vad_loss_terms, reference_vad_terms, cases, "vad_loss_terms",
-                                   hint="average every term over the batch (and the M samples); BCE sums over pixels.",
-                                   difference=difference)
+    check_against_reference(vad_loss_terms, reference_vad_terms, cases, "vad_loss_terms",
+                            hint="average every term over the batch (and the M samples); BCE sums over pixels.",
+                            difference=difference)

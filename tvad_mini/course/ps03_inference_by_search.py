@@ -23,21 +23,21 @@ def _search_cases(seed: int, n: int = 3):
              torch.as_tensor(env.observe(env.sample_states(b, rng)))) for b, k in [(1, 5), (4, 8), (3, 1)][:n]]
 
 
-def check_candidate_losses(candidate_losses, seed: int = 0) -> int:
+def check_candidate_losses(candidate_losses, seed: int = 0) -> None:
     """candidate_losses(decoder, z, obs) -> the BCE (B, K) of every candidate's decoded logits."""
     triples = _search_cases(seed)
     cases = [(m.decoder, z, obs) for m, z, obs in triples]
-    return check_against_reference(
+    check_against_reference(
         candidate_losses, reference_candidate_losses, cases, "candidate_losses",
         hint="decoder(z) has shape (B, K, 8, 12); compare it with obs[:, None] (one observation per row, shared by "
              "its K candidates) and sum the BCE over the 8 x 12 pixels.",
         difference=lambda got, want: describe_difference(got, want, atol=1e-4, rtol=1e-5))
 
 
-def check_search(search, seed: int = 0) -> int:
+def check_search(search, seed: int = 0) -> None:
     """search(decoder, z0, obs, steps, lr) -> the candidates after `steps` Adam steps, (B, K, n_z)."""
     cases = [(m.decoder, z, obs, steps, lr) for (m, z, obs), (steps, lr) in zip(_search_cases(seed), [(5, 0.1), (20, 0.05), (1, 0.3)])]
-    return check_against_reference(
+    check_against_reference(
         search, refine, cases, "search",
         hint="one torch.optim.Adam over the whole (B, K, n_z) tensor; minimise the SUM of all candidate losses "
              "(each candidate's gradient then depends on it alone); decoder weights stay fixed.",
@@ -49,7 +49,7 @@ def reference_nearest_entries(train_obs, obs, n: int) -> torch.Tensor:
     return torch.cdist(obs.flatten(1), train_obs.flatten(1)).topk(n, dim=1, largest=False).indices
 
 
-def check_nearest_entries(nearest_entries, seed: int = 0) -> int:
+def check_nearest_entries(nearest_entries, seed: int = 0) -> None:
     """nearest_entries(train_obs, obs, n) -> (B, n) entries at the n smallest distances (ties: any)."""
     env, rng = make_env("moving_block"), np.random.default_rng(seed)
     train_obs = torch.as_tensor(collect(env, 30, 10, seed).obs.reshape(-1, 8, 12))
@@ -66,6 +66,6 @@ def check_nearest_entries(nearest_entries, seed: int = 0) -> int:
             return torch.linalg.norm((train_obs[index] - obs[:, None]).flatten(2), dim=2).sort(dim=1).values
         return distances
 
-    return check_against_reference(sorted_distances(nearest_entries), sorted_distances(reference_nearest_entries), cases,
-                                   "nearest_entries (compared by the distances of the entries it picks)", hint="flatten the observations to rows and use "
-                                   "torch.cdist, then the n smallest per row (torch.topk with largest=False).")
+    check_against_reference(sorted_distances(nearest_entries), sorted_distances(reference_nearest_entries), cases,
+                            "nearest_entries (compared by the distances of the entries it picks)", hint="flatten the observations to rows and use "
+                            "torch.cdist, then the n smallest per row (torch.topk with largest=False).")

@@ -13,7 +13,7 @@ from ..envs import make_env
 from .grading import CheckFailed, check_against_reference, describe_difference
 
 
-def check_capsule_penetration(capsule_penetration, seed: int = 0) -> int:
+def check_capsule_penetration(capsule_penetration, seed: int = 0) -> None:
     """capsule_penetration(points (n, 2), radius, half_length, depth) -> (n,) mm must match the
     rod world's pymunk reference renderer: points are rod-frame positions, the capsule's axis
     segment runs from (0, -(half_length - radius)) to (0, half_length - radius)."""
@@ -32,7 +32,7 @@ def check_capsule_penetration(capsule_penetration, seed: int = 0) -> int:
     def reference(states, env):
         return env.reference_penetration(states)
 
-    return check_against_reference(
+    check_against_reference(
         student, reference, cases, "capsule_penetration",
         hint="r is the distance to the nearest point of the axis segment (clip the y coordinate to "
              "[-(L/2 - R), L/2 - R] first: the ends are round), and the pad is pressed in by "
@@ -40,7 +40,7 @@ def check_capsule_penetration(capsule_penetration, seed: int = 0) -> int:
         difference=lambda got, want: describe_difference(got, want, atol=1e-9, rtol=0))
 
 
-def check_pose_error(pose_error, seed: int = 0) -> int:
+def check_pose_error(pose_error, seed: int = 0) -> None:
     """pose_error(states, goals, rod_diameter_mm) -> (n,) mm must match the rod world's."""
     rng = np.random.default_rng(seed)
     cases = []
@@ -51,20 +51,20 @@ def check_pose_error(pose_error, seed: int = 0) -> int:
     def reference(states, goals, diameter):
         return make_env("rod", rod_diameter_mm=diameter).pose_error(states, goals)
 
-    return check_against_reference(
+    check_against_reference(
         pose_error, reference, cases, "pose_error",
         hint="sqrt(dx^2 + dy^2 + (r_g dtheta)^2): the angle is turned into a length by the radius of "
              "gyration of the rod (120 mm long, radius R) about a transverse axis, r_g = sqrt(L^2/12 + R^2/4).")
 
 
-def check_along_axis_aliasing(along_axis_aliased, seed: int = 0) -> int:
+def check_along_axis_aliasing(along_axis_aliased, seed: int = 0) -> None:
     """along_axis_aliased(env, states) -> (n,) bool must match aliasing.axis_aliasing(env, states, 1)."""
     rng = np.random.default_rng(seed)
     cases = []
     for sensor in ("bubbles", "gelslim"):
         env = make_env("rod", sensor=sensor)
         cases.append((env, np.concatenate([env.sample_states(20, rng), [env.goal_state, [0.0, 0.0, 0.0]]])))
-    n = check_against_reference(
+    check_against_reference(
         along_axis_aliased, lambda env, states: axis_aliasing(env, states, 1), cases, "along_axis_aliased",
         hint="for each state, move y over scan_line(env, 1), keep the poses at least env.distinct[1] = 2 mm "
              "away, and ask whether any of their imprints is within ALIAS_EPS of the state's in max-abs.")
@@ -73,4 +73,3 @@ def check_along_axis_aliasing(along_axis_aliased, seed: int = 0) -> int:
         if got[-2]:
             raise CheckFailed("along_axis_aliased says the goal pose is aliased, but its tip is in view: no other "
                               "pose on its line leaves its imprint. Did you compare each pose with itself?")
-    return n

@@ -13,7 +13,7 @@ from ..trials import cartpole_trials
 from .grading import CheckFailed, check_against_reference, describe_difference
 
 
-def check_relative_pose(relative_pose, seed: int = 0) -> int:
+def check_relative_pose(relative_pose, seed: int = 0) -> None:
     """relative_pose(gripper, pole) -> (x, y, theta) must match envs.cartpole.relative_pose:
     the gripper's position in the pole's frame and the wrapped angle difference."""
     rng = np.random.default_rng(seed)
@@ -26,13 +26,13 @@ def check_relative_pose(relative_pose, seed: int = 0) -> int:
         if pole_angle == 2.9:
             gripper.angle = -2.9              # theta = 0.48 rad the short way round
         cases.append((gripper, pole))
-    return check_against_reference(
+    check_against_reference(
         lambda g, p: np.asarray(relative_pose(g, p), dtype=float), cartpole.relative_pose, cases, "relative_pose",
         hint="x, y: the gripper's position expressed in the pole's frame (pole.world_to_local, or rotate "
              "the world difference by -pole.angle); theta: gripper.angle - pole.angle wrapped to [-pi, pi).")
 
 
-def check_friction_grasp(make_grasp, seed: int = 0) -> int:
+def check_friction_grasp(make_grasp, seed: int = 0) -> None:
     """make_grasp(gripper, pole) -> the friction joints must hold and slip as the library's
     grasp does: after the same cart moves, the pole must sit at the same pose in the hand."""
     world = make_env("cartpole", sensor="bubbles")
@@ -52,7 +52,7 @@ def check_friction_grasp(make_grasp, seed: int = 0) -> int:
         return trial.pose
 
     cases = [(trial_seed,) for trial_seed in range(seed, seed + 3)]
-    return check_against_reference(
+    check_against_reference(
         lambda s: after_moves(s, True), lambda s: after_moves(s, False), cases, "make_grasp",
         hint="a PivotJoint at the pad centre with max_force = mu 2N = 5 N and a GearJoint with max_force "
              "75 N mm, in the scene's units (1 N = 1000 kg mm/s^2), both with max_bias = 0 so that what has "
@@ -60,7 +60,7 @@ def check_friction_grasp(make_grasp, seed: int = 0) -> int:
         difference=lambda got, want: describe_difference(got, want, atol=0.05, rtol=0))
 
 
-def check_survival_curve(survival_curve, seed: int = 0) -> int:
+def check_survival_curve(survival_curve, seed: int = 0) -> None:
     """survival_curve(steps (n,), max_steps) -> (max_steps + 1,) must give, for t = 0 ..
     max_steps, the fraction of trials that survived t steps or more (CartpoleResult.alive)."""
     world = make_env("cartpole", sensor="bubbles")
@@ -76,6 +76,6 @@ def check_survival_curve(survival_curve, seed: int = 0) -> int:
     def reference(steps, max_steps, result):
         return np.array([np.mean(steps >= t) if result is None else result.alive(t) for t in range(max_steps + 1)])
 
-    return check_against_reference(
+    check_against_reference(
         lambda steps, max_steps, result: survival_curve(steps, max_steps), reference, cases, "survival_curve",
         hint="entry t is the fraction of trials whose steps survived are >= t, for t = 0, 1, ..., max_steps.")
