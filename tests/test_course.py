@@ -1,5 +1,6 @@
 """The exercise machinery and the problem-set checks."""
 import re
+import warnings
 from pathlib import Path
 
 import nbformat
@@ -444,3 +445,15 @@ def test_ps07_survival_curve_rejects_an_off_by_one(capsys):
     assert passed(capsys) == 3
     with pytest.raises(course.CheckFailed, match="every trial is alive"):
         ps07_cartpole.check_survival_curve(lambda s, m: curve(s, m, strict=True))
+
+
+def test_a_students_warning_is_printed_once_not_sent_to_stderr(capfd):
+    """nbgrader gives no points to a test cell that writes to stderr, even a right one that warns."""
+    def warns(*args):
+        warnings.warn("Defaulting to the SCIPY backend", UserWarning)
+        return np.clip(-(args[1] - args[2]) @ args[0].T, args[3], args[4])
+
+    ps04_lqr_mpc.check_lqr_step(warns)
+    out, err = capfd.readouterr()
+    assert err == "" and out.count("Your function warned: UserWarning: Defaulting to the SCIPY backend") == 1
+    assert "Correct: lqr_step agrees with the reference on 4 test inputs." in out

@@ -2,6 +2,8 @@
 say in plain words how the answer differs."""
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 
@@ -43,10 +45,18 @@ def check_against_reference(student, reference, cases, name: str, hint: str = ""
                             difference=describe_difference) -> None:
     """Call `student` and `reference` on each case (a tuple of arguments) and raise CheckFailed
     at the first case where `difference(got, want)` reports a difference; print "Correct: ..."
-    with the number of cases when none does."""
-    n = 0
+    with the number of cases when none does. The student's warnings are printed once each, not
+    sent to stderr: nbgrader's autograder gives no points to a test cell that writes to stderr."""
+    n, warned = 0, set()
     for args in cases:
-        got, want = student(*args), reference(*args)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            got = student(*args)
+        for message in (f"{w.category.__name__}: {w.message}" for w in caught):
+            if message not in warned:
+                print(f"Your function warned: {message}")
+                warned.add(message)
+        want = reference(*args)
         problem = difference(got, want)
         if problem is not None:
             shown = ", ".join(_short(a) for a in args)

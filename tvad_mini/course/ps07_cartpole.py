@@ -67,11 +67,12 @@ def check_survival_curve(survival_curve, seed: int = 0) -> None:
     results = [cartpole_trials(world, "none", n_trials=12, max_steps=60, seed=seed),
                cartpole_trials(world, "oracle", n_trials=3, max_steps=20, seed=seed)]
     cases = [(result.steps, result.poses.shape[1], result) for result in results]
-    cases.append((np.array([0, 3, 3, 7]), 8, None))
-    got = np.asarray(survival_curve(np.array([0, 3, 3, 7]), 8), dtype=float)
+    steps = np.array([0, 3, 3, 7])
+    cases.append((steps, 8, None))
+    got = np.asarray(survival_curve(steps, 8), dtype=float)
     if got.shape == (9,) and got[0] != 1.0:
-        raise CheckFailed(f"survival_curve(...)[0] is {got[0]:g}: at t = 0 every trial is alive, even one that "
-                          "failed in its first step. Count the trials with steps >= t.")
+        raise CheckFailed(f"survival_curve({steps.tolist()}, 8)[0] is {got[0]:g}: at t = 0 every trial is alive, even "
+                          "one that failed in its first step. Count the trials with steps >= t.")
 
     def reference(steps, max_steps, result):
         return np.array([np.mean(steps >= t) if result is None else result.alive(t) for t in range(max_steps + 1)])
