@@ -45,21 +45,51 @@ def notebook(*sources):
     return nb
 
 
-def test_make_exercise_stubs_the_region_and_tags_stub_and_check():
-    solution = notebook("import x", "def f(a):\n    b = 1\n    ### BEGIN SOLUTION\n    return a + b\n    ### END SOLUTION\n\nf(2)",
-                        "check(f)", "later()")
-    exercise = make = course.make_exercise(solution, 4)
-    stub, check, later = make.cells[1], make.cells[2], make.cells[3]
+def marked(source: str, grade_id: str, **flags):
+    """A code cell with nbgrader's metadata (`flags`: grade, solution, locked, points)."""
+    cell = nbformat.v4.new_code_cell(source)
+    cell.metadata["nbgrader"] = {"grade": False, "grade_id": grade_id, "locked": False, "schema_version": 3,
+                                 "solution": False, "task": False, **flags}
+    return cell
+
+
+def test_make_exercise_releases_like_nbgrader_with_numbered_stubs_and_nbval_tags():
+    solution = nbformat.v4.new_notebook(cells=[
+        marked("import x", "setup", locked=True),
+        marked("def f(a):\n    b = 1\n    ### BEGIN SOLUTION\n    return a + b\n    ### END SOLUTION\n\nf(2)", "answer",
+               solution=True),
+        marked("check(f)\n### BEGIN HIDDEN TESTS\ncheck(f, seed=1)\n### END HIDDEN TESTS", "test", grade=True, locked=True,
+               points=2),
+        nbformat.v4.new_code_cell("later()")])
+    exercise = course.make_exercise(solution, 4)
+    setup, stub, check, later = exercise.cells
     assert stub.source == 'def f(a):\n    b = 1\n    raise NotImplementedError("Exercise 4.1: write your solution here")\n\nf(2)'
+    assert check.source == "check(f)"                                 # the hidden tests are gone
     assert stub.metadata["tags"] == [course.RAISES] and check.metadata["tags"] == [course.RAISES]
-    assert "tags" not in later.metadata and "tags" not in exercise.cells[0].metadata
-    assert "BEGIN SOLUTION" in solution.cells[1].source          # the solution is untouched
+    assert "tags" not in later.metadata and "tags" not in setup.metadata
+    # locked as nbgrader locks them: an answer cannot be deleted, a test or read-only cell not edited either
+    assert stub.metadata["deletable"] is False and "editable" not in stub.metadata
+    assert all(c.metadata["deletable"] is c.metadata["editable"] is False for c in (setup, check))
+    assert later.metadata == {}
+    # nbgrader.utils.compute_checksum of these cells (its autograder says "No response." when it still matches)
+    assert [c.metadata.nbgrader["checksum"] for c in (setup, stub, check)] == [
+        "e901989332ad1271b66d9c6e4de51b2d", "88ff845114389f28de1ac7446ef01dc1", "0482155d7ccf31edd61e16b3d552cc28"]
+    assert "BEGIN SOLUTION" in solution.cells[1].source and "HIDDEN" in solution.cells[2].source   # untouched
+
+
+def test_a_region_must_be_in_an_nbgrader_solution_cell_with_a_test_cell_after_it():
+    region = "### BEGIN SOLUTION\nx = 1\n### END SOLUTION"
+    for cells in ([nbformat.v4.new_code_cell(region), marked("check()", "t", grade=True, points=1)],
+                  [marked(region, "a", solution=True), nbformat.v4.new_code_cell("check()")]):
+        with pytest.raises(ValueError, match="Exercise 3.1: mark its cell as an nbgrader solution cell"):
+            course.make_exercise(nbformat.v4.new_notebook(cells=cells), 3)
 
 
 @pytest.mark.parametrize("source, match", [
     ("### BEGIN SOLUTION\nx = 1", "without ### END"),
     ("x = 1\n### END SOLUTION", "without ### BEGIN"),
     ("### BEGIN SOLUTION\n### BEGIN SOLUTION\n### END SOLUTION", "inside another"),
+    ("check()\n### BEGIN HIDDEN TESTS\ncheck(seed=1)", "without ### END HIDDEN TESTS"),
 ])
 def test_malformed_regions_are_refused(source, match):
     with pytest.raises(ValueError, match=match):

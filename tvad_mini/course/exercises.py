@@ -1,13 +1,27 @@
-"""Exercises generated from solutions.
+"""Exercises generated from solutions, as nbgrader releases them.
 
-In `solutions/NN_*.ipynb`, each region between `### BEGIN SOLUTION` and `### END SOLUTION`
-becomes `raise NotImplementedError("Exercise N.k: ...")` in `exercises/NN_*.ipynb`. The cell
-holding the region and the next code cell (its check) get the nbval tag `raises-exception`,
-so nbval proves the stub fails while the rest of the notebook still runs.
+`solutions/NN_*.ipynb` are nbgrader source notebooks. An exercise is a solution cell (nbgrader
+metadata `solution: true`) holding a region between `### BEGIN SOLUTION` and `### END SOLUTION`,
+and the next code cell, its check: an autograded test cell (`grade: true`, with `points`) that may
+end with a `### BEGIN HIDDEN TESTS` / `### END HIDDEN TESTS` region. Every other cell is read-only
+(`locked: true`).
+
+`make_exercise` does what `nbgrader generate_assignment` does to such a notebook (lock the cells,
+clear the outputs, replace each solution region by a stub, remove the hidden tests, store
+nbgrader's checksums), and `tests/test_nbgrader.py` proves that nbgrader's release of every set
+differs from `exercises/` in two things only, which nbgrader cannot do:
+- the stub: ours is `raise NotImplementedError("Exercise N.k: write your solution here")`, which
+  names the exercise; nbgrader's `ClearSolutions.code_stub` is one fixed text per language;
+- the nbval tag `raises-exception` on each stub cell and its check, so that nbval proves the stub
+  fails while the rest of the notebook still runs (later cells use the library's reference).
+A third reason to keep our generator: nbgrader is an instructor's dependency (`instructor.txt`),
+not a student's, and `python -m tvad_mini exercises` and the test that `exercises/` are up to date
+run without it.
 """
 from __future__ import annotations
 
 import copy
+import hashlib
 import re
 from pathlib import Path
 
@@ -16,29 +30,53 @@ import nbformat
 from ..files import REPOSITORY
 
 BEGIN, END = "### BEGIN SOLUTION", "### END SOLUTION"
+BEGIN_HIDDEN, END_HIDDEN = "### BEGIN HIDDEN TESTS", "### END HIDDEN TESTS"
 RAISES = "raises-exception"
 ROOT = REPOSITORY
 
 
-def _stub_source(source: str, label: str) -> str:
-    """Replace every solution region of a cell's source with a NotImplementedError."""
-    lines, out, inside = source.splitlines(), [], False
-    for line in lines:
-        if line.strip() == BEGIN:
+def _replace_regions(source: str, begin: str, end: str, stub: str, label: str) -> str:
+    """Replace every region of `source` from a `begin` line to an `end` line by `stub` (no line if
+    empty), indented like the `begin` line."""
+    out, inside = [], False
+    for line in source.splitlines():
+        if line.strip() == begin:
             if inside:
-                raise ValueError(f"{label}: {BEGIN} inside another solution region")
+                raise ValueError(f"{label}: {begin} inside another region")
             inside = True
-            indent = line[: len(line) - len(line.lstrip())]
-            out.append(f'{indent}raise NotImplementedError("{label}: write your solution here")')
-        elif line.strip() == END:
+            if stub:
+                out.append(line[: len(line) - len(line.lstrip())] + stub)
+        elif line.strip() == end:
             if not inside:
-                raise ValueError(f"{label}: {END} without {BEGIN}")
+                raise ValueError(f"{label}: {end} without {begin}")
             inside = False
         elif not inside:
             out.append(line)
     if inside:
-        raise ValueError(f"{label}: {BEGIN} without {END}")
+        raise ValueError(f"{label}: {begin} without {end}")
     return "\n".join(out)
+
+
+def _flags(cell) -> dict:
+    """The cell's nbgrader metadata (empty for a cell nbgrader ignores)."""
+    return cell.metadata.get("nbgrader", {})
+
+
+def _locked(cell) -> bool:
+    """nbgrader's `is_locked`: a test cell or a read-only cell, never a solution cell."""
+    flags = _flags(cell)
+    return not flags.get("solution", False) and (flags.get("grade", False) or flags.get("locked", False))
+
+
+def checksum(cell) -> str:
+    """nbgrader's checksum of a cell (`nbgrader.utils.compute_checksum`): its autograder compares it
+    to tell an answer left as handed out ("No response.")."""
+    flags = _flags(cell)
+    parts = [cell.source, cell.cell_type, str(flags.get("grade", False)), str(flags.get("solution", False)),
+             str(_locked(cell)), flags["grade_id"]]
+    if flags.get("grade", False):
+        parts.append(str(float(flags["points"])))
+    return hashlib.md5("".join(parts).encode()).hexdigest()
 
 
 def set_number(path) -> int:
@@ -56,18 +94,30 @@ def make_exercise(solution: nbformat.NotebookNode, number: int) -> nbformat.Note
     k = 0
     for i, cell in enumerate(code_cells):
         cell.outputs, cell.execution_count = [], None
+        cell.source = _replace_regions(cell.source, BEGIN_HIDDEN, END_HIDDEN, "", f"Problem set {number}")
         if BEGIN not in cell.source and END not in cell.source:
             continue
         k += 1
-        cell.source = _stub_source(cell.source, f"Exercise {number}.{k}")
+        label = f"Exercise {number}.{k}"
+        cell.source = _replace_regions(cell.source, BEGIN, END, f'raise NotImplementedError("{label}: write your solution here")', label)
         if i + 1 == len(code_cells):
-            raise ValueError(f"Exercise {number}.{k} has no check cell after it")
+            raise ValueError(f"{label} has no check cell after it")
+        if not _flags(cell).get("solution") or not _flags(code_cells[i + 1]).get("grade"):
+            raise ValueError(f"{label}: mark its cell as an nbgrader solution cell and its check as an autograded test cell")
         for tagged in (cell, code_cells[i + 1]):
             tags = tagged.metadata.setdefault("tags", [])
             if RAISES not in tags:
                 tags.append(RAISES)
     if k == 0:
         raise ValueError(f"problem set {number} has no {BEGIN} region")
+    for cell in exercise.cells:
+        if "nbgrader" not in cell.metadata:
+            continue
+        if _flags(cell).get("solution"):
+            cell.metadata["deletable"] = False
+        elif _locked(cell):
+            cell.metadata["deletable"] = cell.metadata["editable"] = False
+        cell.metadata.nbgrader["checksum"], cell.metadata.nbgrader["cell_type"] = checksum(cell), cell.cell_type
     return exercise
 
 
