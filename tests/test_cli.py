@@ -6,7 +6,7 @@ from tvad_mini.__main__ import main
 
 def test_help_lists_every_command():
     out = subprocess.run([sys.executable, "-m", "tvad_mini", "--help"], capture_output=True, text=True, check=True).stdout
-    for command in ("exercises", "figures"):
+    for command in ("exercises", "course", "figures"):
         assert command in out
 
 
@@ -22,7 +22,8 @@ def test_bad_arguments_are_one_line_errors_before_any_work(tmp_path):
              ["reproduce", "latent-analysis", "--jobs", "2"], ["reproduce", "moving-block", "--out", str(a_file)],
              ["reproduce", "rod", "--quick", "--json", str(tmp_path / "missing" / "r.json")],
              ["figures", "--out", str(a_file)], ["exercises", "--check", "--solutions", str(tmp_path / "missing")],
-             ["exercises", "--solutions", str(tmp_path)], ["exercises", "--exercises", str(a_file)]]
+             ["exercises", "--solutions", str(tmp_path)], ["exercises", "--exercises", str(a_file)],
+             ["course", str(a_file)], ["course", str(tmp_path / "course"), "--solutions", str(tmp_path)]]
     for argv in cases:
         done = subprocess.run([sys.executable, "-m", "tvad_mini", *argv], capture_output=True, text=True, timeout=60)
         assert done.returncode == 2, argv

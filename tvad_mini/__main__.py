@@ -11,14 +11,17 @@ from pathlib import Path
 from .files import REPOSITORY
 
 
-def check_exercises(args) -> None:
-    """ValueError naming the argument unless --solutions holds problem sets and --exercises
-    can be a folder."""
-    solutions = Path(args.solutions)
+def check_solutions_and_folder(solutions, folder, name: str) -> None:
+    """ValueError naming the argument unless `solutions` holds problem sets and `folder` can be a folder."""
+    solutions = Path(solutions)
     if not (solutions.is_dir() and any(solutions.glob("[0-9]*.ipynb"))):
         raise ValueError(f"--solutions: {solutions} is not a folder of problem sets (NN_name.ipynb)")
-    if Path(args.exercises).exists() and not Path(args.exercises).is_dir():
-        raise ValueError(f"--exercises must be a folder, but {args.exercises} is a file")
+    if Path(folder).exists() and not Path(folder).is_dir():
+        raise ValueError(f"{name} must be a folder, but {folder} is a file")
+
+
+def check_exercises(args) -> None:
+    check_solutions_and_folder(args.solutions, args.exercises, "--exercises")
 
 
 def exercises(args) -> int:
@@ -30,6 +33,18 @@ def exercises(args) -> int:
             print(f"stale: exercises/{name} differs from what solutions/{name} generates")
         return 1 if stale else 0
     for path in course.generate_exercises(args.solutions, args.exercises):
+        print(f"wrote {path}")
+    return 0
+
+
+def check_course(args) -> None:
+    check_solutions_and_folder(args.solutions, args.folder, "the course")
+
+
+def course(args) -> int:
+    """Write an nbgrader course folder with every problem set as a source assignment."""
+    from .course.nbgrader_course import make_course
+    for path in make_course(args.folder, args.solutions):
         print(f"wrote {path}")
     return 0
 
@@ -82,6 +97,10 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--solutions", default=REPOSITORY / "solutions", help="folder of solution notebooks")
     ex.add_argument("--exercises", default=REPOSITORY / "exercises", help="folder to write exercises to")
     ex.set_defaults(run=exercises, validate=check_exercises)
+    cou = commands.add_parser("course", help="write an nbgrader course folder: nbgrader_config.py, source/psNN/ from solutions/")
+    cou.add_argument("folder", help="the course folder (created if missing; an nbgrader_config.py there is kept)")
+    cou.add_argument("--solutions", default=REPOSITORY / "solutions", help="folder of solution notebooks")
+    cou.set_defaults(run=course, validate=check_course)
     fig = commands.add_parser("figures", help="write the README's figures (computed, not drawn by hand)")
     fig.add_argument("--out", default=REPOSITORY / "docs", help="folder for the PNG files")
     fig.set_defaults(run=figures, validate=check_figures)
