@@ -487,3 +487,15 @@ def test_a_students_warning_is_printed_once_not_sent_to_stderr(capfd):
     out, err = capfd.readouterr()
     assert err == "" and out.count("Your function warned: UserWarning: Defaulting to the SCIPY backend") == 1
     assert "Correct: lqr_step agrees with the reference on 4 test inputs." in out
+
+
+def test_a_course_folder_holds_every_set_and_keeps_the_instructors_config(tmp_path):
+    from tvad_mini.course.nbgrader_course import CONFIG, make_course
+    (tmp_path / "nbgrader_config.py").write_text("c = get_config()  # mine\n")
+    written = make_course(tmp_path)
+    assert [p.relative_to(tmp_path).as_posix() for p in written] == [
+        f"source/ps{course.set_number(p):02d}/{p.name}" for p in sorted((ROOT / "solutions").glob("*.ipynb"))]
+    assert all(p.read_bytes() == (ROOT / "solutions" / p.name).read_bytes() for p in written)
+    assert (tmp_path / "nbgrader_config.py").read_text() == "c = get_config()  # mine\n"
+    make_course(tmp_path / "new")
+    assert (tmp_path / "new" / "nbgrader_config.py").read_text() == CONFIG
