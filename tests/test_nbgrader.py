@@ -122,7 +122,8 @@ def feedback_text(root: Path, solution: Path, student: str) -> str:
 @pytest.mark.parametrize("solution", SOLUTIONS, ids=lambda p: p.stem)
 def test_a_solved_set_gets_full_points(graded, solution):
     assert scores(graded, solution, "solved") == points(solution)
-    assert "Correct:" in feedback_text(graded, solution, "solved")
+    text = feedback_text(graded, solution, "solved")
+    assert "Correct:" in text and "HIDDEN TESTS" not in text, "the feedback shows the results, not the hidden tests"
 
 
 @pytest.mark.parametrize("solution", SOLUTIONS, ids=lambda p: p.stem)

@@ -15,6 +15,10 @@ c = get_config()
 c.CourseDirectory.course_id = "tvad-mini"
 # seconds one cell may run when autograding (nbgrader's default, 30, is short on a busy laptop)
 c.Execute.timeout = 600
+# nbgrader's feedback shows the test cells as graded, hidden tests included, unless told to remove them
+c.GenerateFeedback.preprocessors = ["nbgrader.preprocessors.GetGrades",
+                                    "nbconvert.preprocessors.CSSHTMLHeaderPreprocessor",
+                                    "nbgrader.preprocessors.ClearHiddenTests"]
 """
 
 
