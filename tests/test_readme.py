@@ -21,3 +21,11 @@ def test_ci_runs_the_readme_test_command():
 def test_ci_installs_with_the_readme_install_command():
     assert "pip install -r environment.txt" in readme_command("install")
     assert any("-r environment.txt" in line for line in (ROOT / ".ci" / "run").read_text().splitlines())
+
+
+def test_ci_installs_the_instructors_pinned_tools_as_the_readme_says():
+    assert readme_command("instructor") == "pip install -r instructor.txt"
+    assert any(line.startswith("pip install") and "-r instructor.txt" in line
+               for line in (ROOT / ".ci" / "run").read_text().splitlines())
+    lines = [line for line in (ROOT / "instructor.txt").read_text().splitlines() if line and not line.startswith("#")]
+    assert lines[0] == "-r environment.txt" and all(re.fullmatch(r"[\w-]+==[\w.]+", line) for line in lines[1:])
