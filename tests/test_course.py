@@ -1,4 +1,6 @@
 """The exercise machinery and the problem-set checks."""
+import re
+import warnings
 from pathlib import Path
 
 import nbformat
@@ -30,27 +32,64 @@ def test_cli_check_reports_stale_exercises(tmp_path, capsys):
     assert main(["exercises", "--check", "--exercises", str(tmp_path)]) == 0
 
 
+def passed(capsys) -> int:
+    """The number of test inputs that the check which just passed printed it agreed on."""
+    counts = re.findall(r"^Correct: .* agrees with the reference on (\d+) test inputs\.$", capsys.readouterr().out, re.M)
+    assert len(counts) == 1, "a passing check prints one Correct: line"
+    return int(counts[0])
+
+
 def notebook(*sources):
     nb = nbformat.v4.new_notebook()
     nb.cells = [nbformat.v4.new_code_cell(s) for s in sources]
     return nb
 
 
-def test_make_exercise_stubs_the_region_and_tags_stub_and_check():
-    solution = notebook("import x", "def f(a):\n    b = 1\n    ### BEGIN SOLUTION\n    return a + b\n    ### END SOLUTION\n\nf(2)",
-                        "check(f)", "later()")
-    exercise = make = course.make_exercise(solution, 4)
-    stub, check, later = make.cells[1], make.cells[2], make.cells[3]
+def marked(source: str, grade_id: str, **flags):
+    """A code cell with nbgrader's metadata (`flags`: grade, solution, locked, points)."""
+    cell = nbformat.v4.new_code_cell(source)
+    cell.metadata["nbgrader"] = {"grade": False, "grade_id": grade_id, "locked": False, "schema_version": 3,
+                                 "solution": False, "task": False, **flags}
+    return cell
+
+
+def test_make_exercise_releases_like_nbgrader_with_numbered_stubs_and_nbval_tags():
+    solution = nbformat.v4.new_notebook(cells=[
+        marked("import x", "setup", locked=True),
+        marked("def f(a):\n    b = 1\n    ### BEGIN SOLUTION\n    return a + b\n    ### END SOLUTION\n\nf(2)", "answer",
+               solution=True),
+        marked("check(f)\n### BEGIN HIDDEN TESTS\ncheck(f, seed=1)\n### END HIDDEN TESTS", "test", grade=True, locked=True,
+               points=2),
+        nbformat.v4.new_code_cell("later()")])
+    exercise = course.make_exercise(solution, 4)
+    setup, stub, check, later = exercise.cells
     assert stub.source == 'def f(a):\n    b = 1\n    raise NotImplementedError("Exercise 4.1: write your solution here")\n\nf(2)'
+    assert check.source == "check(f)"                                 # the hidden tests are gone
     assert stub.metadata["tags"] == [course.RAISES] and check.metadata["tags"] == [course.RAISES]
-    assert "tags" not in later.metadata and "tags" not in exercise.cells[0].metadata
-    assert "BEGIN SOLUTION" in solution.cells[1].source          # the solution is untouched
+    assert "tags" not in later.metadata and "tags" not in setup.metadata
+    # locked as nbgrader locks them: an answer cannot be deleted, a test or read-only cell not edited either
+    assert stub.metadata["deletable"] is False and "editable" not in stub.metadata
+    assert all(c.metadata["deletable"] is c.metadata["editable"] is False for c in (setup, check))
+    assert later.metadata == {}
+    # nbgrader.utils.compute_checksum of these cells (its autograder says "No response." when it still matches)
+    assert [c.metadata.nbgrader["checksum"] for c in (setup, stub, check)] == [
+        "e901989332ad1271b66d9c6e4de51b2d", "88ff845114389f28de1ac7446ef01dc1", "0482155d7ccf31edd61e16b3d552cc28"]
+    assert "BEGIN SOLUTION" in solution.cells[1].source and "HIDDEN" in solution.cells[2].source   # untouched
+
+
+def test_a_region_must_be_in_an_nbgrader_solution_cell_with_a_test_cell_after_it():
+    region = "### BEGIN SOLUTION\nx = 1\n### END SOLUTION"
+    for cells in ([nbformat.v4.new_code_cell(region), marked("check()", "t", grade=True, points=1)],
+                  [marked(region, "a", solution=True), nbformat.v4.new_code_cell("check()")]):
+        with pytest.raises(ValueError, match="Exercise 3.1: mark its cell as an nbgrader solution cell"):
+            course.make_exercise(nbformat.v4.new_notebook(cells=cells), 3)
 
 
 @pytest.mark.parametrize("source, match", [
     ("### BEGIN SOLUTION\nx = 1", "without ### END"),
     ("x = 1\n### END SOLUTION", "without ### BEGIN"),
     ("### BEGIN SOLUTION\n### BEGIN SOLUTION\n### END SOLUTION", "inside another"),
+    ("check()\n### BEGIN HIDDEN TESTS\ncheck(seed=1)", "without ### END HIDDEN TESTS"),
 ])
 def test_malformed_regions_are_refused(source, match):
     with pytest.raises(ValueError, match=match):
@@ -103,8 +142,9 @@ def observe_off_by_one(x, y):       # window one column too far left
     return grid[6:14, 3:15]
 
 
-def test_observe_state_check():
-    assert ps01_aliasing.check_observe_state(lambda x, y: env.observe([[x, y]])[0]) > 0
+def test_observe_state_check(capsys):
+    ps01_aliasing.check_observe_state(lambda x, y: env.observe([[x, y]])[0])
+    assert passed(capsys) == 43
     with pytest.raises(course.CheckFailed, match=r"observe_state\(0, 0\)|observe_state\(17, 8\)|entries differ"):
         ps01_aliasing.check_observe_state(observe_swapped)
     with pytest.raises(course.CheckFailed, match="entries differ"):
@@ -118,8 +158,9 @@ def classes_by_pixel_count(obs):     # plausible but wrong: equal area is not eq
     return [np.flatnonzero(counts == c) for c in np.unique(counts)]
 
 
-def test_aliasing_classes_check():
-    assert ps01_aliasing.check_aliasing_classes(aliasing.aliasing_classes) == 3
+def test_aliasing_classes_check(capsys):
+    ps01_aliasing.check_aliasing_classes(aliasing.aliasing_classes)
+    assert passed(capsys) == 3
     with pytest.raises(course.CheckFailed, match="have different observations but you put them in one class"):
         ps01_aliasing.check_aliasing_classes(classes_by_pixel_count)
     with pytest.raises(course.CheckFailed, match="same observation but you put them in different classes"):
@@ -138,8 +179,9 @@ def floor_without_actions(data, history):     # forgets that the action is an in
     return float(((targets - means[ids]) ** 2).mean())
 
 
-def test_encoder_floor_check():
-    assert ps01_aliasing.check_encoder_floor(aliasing.encoder_floor) == 9
+def test_encoder_floor_check(capsys):
+    ps01_aliasing.check_encoder_floor(aliasing.encoder_floor)
+    assert passed(capsys) == 9
     with pytest.raises(course.CheckFailed, match=r"encoder_floor\(<3 trajectories of 6 steps>, 1\) is not right"):
         ps01_aliasing.check_encoder_floor(floor_without_actions)
     with pytest.raises(course.CheckFailed, match="Hint: group the transitions"):   # all transitions, ignoring history
@@ -148,8 +190,9 @@ def test_encoder_floor_check():
 
 # ---------------------------------------------------------------- problem set 02 checks
 
-def test_predicted_gaussian_check():
-    assert ps02_vad_loss.check_predicted_gaussian(ps02_vad_loss.reference_predicted_gaussian) == 8
+def test_predicted_gaussian_check(capsys):
+    ps02_vad_loss.check_predicted_gaussian(ps02_vad_loss.reference_predicted_gaussian)
+    assert passed(capsys) == 8
     with pytest.raises(course.CheckFailed, match="cov_hat"):          # A^T Sigma A instead of A Sigma A^T
         ps02_vad_loss.check_predicted_gaussian(lambda A, B, m, v, u: (m @ A.T + u @ B.T, A.T @ torch.diag_embed(v) @ A))
     with pytest.raises(course.CheckFailed, match="mean_hat"):         # A z without transposing for row vectors
@@ -158,18 +201,20 @@ def test_predicted_gaussian_check():
         ps02_vad_loss.check_predicted_gaussian(lambda A, B, m, v, u: m)
 
 
-def test_gaussian_kl_check():
+def test_gaussian_kl_check(capsys):
     def kl(mp, cp, mq, cq):
         return kl_divergence(MultivariateNormal(mp, cp), MultivariateNormal(mq, cq))
-    assert ps02_vad_loss.check_gaussian_kl(kl) == 5
+    ps02_vad_loss.check_gaussian_kl(kl)
+    assert passed(capsys) == 5
     with pytest.raises(course.CheckFailed, match="gaussian_kl"):       # the KL the wrong way round
         ps02_vad_loss.check_gaussian_kl(lambda mp, cp, mq, cq: kl(mq, cq, mp, cp))
     with pytest.raises(course.CheckFailed, match="Hint: KL"):          # forgets the log-determinants
         ps02_vad_loss.check_gaussian_kl(lambda mp, cp, mq, cq: kl(mp, cp, mq, cq) - 0.5 * (torch.logdet(cq) - torch.logdet(cp)))
 
 
-def test_vad_loss_terms_check():
-    assert ps02_vad_loss.check_vad_loss_terms(ps02_vad_loss.reference_vad_terms) == 4
+def test_vad_loss_terms_check(capsys):
+    ps02_vad_loss.check_vad_loss_terms(ps02_vad_loss.reference_vad_terms)
+    assert passed(capsys) == 4
 
     def reg_without_half(decoder, A, B, batch):
         terms = ps02_vad_loss.reference_vad_terms(decoder, A, B, batch)
@@ -193,24 +238,26 @@ def riccati(A, B, Q, R, S):
     return Q + A.T @ S @ A - A.T @ S @ B @ np.linalg.solve(R + B.T @ S @ B, B.T @ S @ A)
 
 
-def test_dare_iteration_check():
+def test_dare_iteration_check(capsys):
     import control
-    assert ps04_lqr_mpc.check_dare_iteration(lambda A, B, Q, R: control.dare(A, B, Q, R)[0]) == 5
+    ps04_lqr_mpc.check_dare_iteration(lambda A, B, Q, R: control.dare(A, B, Q, R)[0])
+    assert passed(capsys) == 5
     with pytest.raises(course.CheckFailed, match="dare_iteration"):           # one step is not the fixed point
         ps04_lqr_mpc.check_dare_iteration(lambda A, B, Q, R: riccati(A, B, Q, R, Q))
     with pytest.raises(course.CheckFailed, match="Hint"):                    # control.dare's order mixed up: L is K
         ps04_lqr_mpc.check_dare_iteration(lambda A, B, Q, R: control.dare(A, B, Q, R)[2])
 
 
-def test_lqr_step_check():
-    assert ps04_lqr_mpc.check_lqr_step(lambda K, z, g, lo, hi: np.clip(-(z - g) @ K.T, lo, hi)) == 4
+def test_lqr_step_check(capsys):
+    ps04_lqr_mpc.check_lqr_step(lambda K, z, g, lo, hi: np.clip(-(z - g) @ K.T, lo, hi))
+    assert passed(capsys) == 4
     with pytest.raises(course.CheckFailed, match="entries differ"):           # forgets the box
         ps04_lqr_mpc.check_lqr_step(lambda K, z, g, lo, hi: -(z - g) @ K.T)
     with pytest.raises(course.CheckFailed, match="entries differ"):           # K applied the wrong way round
         ps04_lqr_mpc.check_lqr_step(lambda K, z, g, lo, hi: np.clip(-(z - g) @ K, lo, hi))
 
 
-def test_mpc_action_check():
+def test_mpc_action_check(capsys):
     from tvad_mini.control import latent_lqr, lqr_actions, mpc_actions, mpc_problem
 
     def library(A, B, Q, R, S, z0, goal, horizon, lo, hi):
@@ -219,7 +266,9 @@ def test_mpc_action_check():
     def unconstrained(A, B, Q, R, S, z0, goal, horizon, lo, hi):     # no box: plain LQR
         return lqr_actions(latent_lqr(A, B, Q, R)[0], z0[None], goal[None], -1e9, 1e9)[0]
 
-    assert ps04_lqr_mpc.check_mpc_action(library) == 3
+    ps04_lqr_mpc.check_mpc_action(library)
+
+    assert passed(capsys) == 3
     with pytest.raises(course.CheckFailed, match="mpc_action"):
         ps04_lqr_mpc.check_mpc_action(unconstrained)
 
@@ -231,8 +280,9 @@ def bce_losses(decoder, z, obs):
     return torch.nn.functional.binary_cross_entropy_with_logits(logits, obs[:, None].expand_as(logits), reduction="none")
 
 
-def test_candidate_losses_check():
-    assert ps03_inference_by_search.check_candidate_losses(lambda d, z, obs: bce_losses(d, z, obs).sum((-2, -1))) == 3
+def test_candidate_losses_check(capsys):
+    ps03_inference_by_search.check_candidate_losses(lambda d, z, obs: bce_losses(d, z, obs).sum((-2, -1)))
+    assert passed(capsys) == 3
     with pytest.raises(course.CheckFailed, match="entries differ"):      # the mean over pixels, not the sum
         ps03_inference_by_search.check_candidate_losses(lambda d, z, obs: bce_losses(d, z, obs).mean((-2, -1)))
     with pytest.raises(course.CheckFailed, match="entries differ"):      # BCE on logits as if they were probabilities
@@ -249,22 +299,25 @@ def adam_search(decoder, z0, obs, steps, lr, reduce=torch.sum, optimizer=torch.o
     return z.detach()
 
 
-def test_search_check():
-    assert ps03_inference_by_search.check_search(adam_search) == 3
+def test_search_check(capsys):
+    ps03_inference_by_search.check_search(adam_search)
+    assert passed(capsys) == 3
     with pytest.raises(course.CheckFailed, match="Hint: one torch.optim.Adam"):   # plain gradient descent
         ps03_inference_by_search.check_search(lambda *a: adam_search(*a, optimizer=torch.optim.SGD))
     with pytest.raises(course.CheckFailed, match="search"):                       # one step too few
         ps03_inference_by_search.check_search(lambda d, z, obs, steps, lr: adam_search(d, z, obs, max(steps - 1, 0), lr))
 
 
-def test_nearest_entries_check():
+def test_nearest_entries_check(capsys):
     def nearest(train_obs, obs, n):
         return ps03_inference_by_search.reference_nearest_entries(train_obs, obs, n)
-    assert ps03_inference_by_search.check_nearest_entries(nearest) == 3
+    ps03_inference_by_search.check_nearest_entries(nearest)
+    assert passed(capsys) == 3
     # ties broken differently (the last of the equally near entries) are also right
-    assert ps03_inference_by_search.check_nearest_entries(
+    ps03_inference_by_search.check_nearest_entries(
         lambda tr, obs, n: torch.cdist(obs.flatten(1), tr.flatten(1)).flip(1).topk(n, dim=1, largest=False).indices
-        .neg().add(len(tr) - 1)) == 3
+        .neg().add(len(tr) - 1))
+    assert passed(capsys) == 3
     with pytest.raises(course.CheckFailed, match="not right"):                    # the farthest instead
         ps03_inference_by_search.check_nearest_entries(lambda tr, obs, n: torch.cdist(obs.flatten(1), tr.flatten(1)).topk(n, dim=1).indices)
     with pytest.raises(course.CheckFailed, match="same entry twice"):
@@ -275,17 +328,19 @@ def test_nearest_entries_check():
 
 # ---------------------------------------------------------------- problem set 05 checks
 
-def test_noise_start_check():
-    assert ps05_latent_analysis.check_noise_start(lambda c, z, level, eps: z + level * c.std(0) * eps) == 3
+def test_noise_start_check(capsys):
+    ps05_latent_analysis.check_noise_start(lambda c, z, level, eps: z + level * c.std(0) * eps)
+    assert passed(capsys) == 3
     with pytest.raises(course.CheckFailed, match="dispersion"):                   # one scale for all dimensions
         ps05_latent_analysis.check_noise_start(lambda c, z, level, eps: z + level * c.std() * eps)
     with pytest.raises(course.CheckFailed, match="noise_start"):                  # noise not scaled at all
         ps05_latent_analysis.check_noise_start(lambda c, z, level, eps: z + level * eps)
 
 
-def test_neighbour_preservation_check():
+def test_neighbour_preservation_check(capsys):
     from tvad_mini.analysis import neighbour_preservation
-    assert ps05_latent_analysis.check_neighbour_preservation(lambda s, z, k: neighbour_preservation(s, z, k, n_points=None)) == 4
+    ps05_latent_analysis.check_neighbour_preservation(lambda s, z, k: neighbour_preservation(s, z, k, n_points=None))
+    assert passed(capsys) == 4
     with pytest.raises(course.CheckFailed, match="k nearest OTHER points"):       # counts each point as its own neighbour
         def with_self(s, z, k):
             knn = lambda x: np.argsort(np.linalg.norm(x[:, None] - x[None], axis=-1), axis=1)[:, :k]  # noqa: E731
@@ -293,9 +348,10 @@ def test_neighbour_preservation_check():
         ps05_latent_analysis.check_neighbour_preservation(with_self)
 
 
-def test_median_time_check():
+def test_median_time_check(capsys):
     from tvad_mini.analysis import median_time
-    assert ps05_latent_analysis.check_median_time(lambda fn, r, clock: median_time(fn, r, clock=clock)[0]) == 3
+    ps05_latent_analysis.check_median_time(lambda fn, r, clock: median_time(fn, r, clock=clock)[0])
+    assert passed(capsys) == 3
 
     def no_warm_up(fn, repeats, clock):
         times = []
@@ -333,30 +389,34 @@ def capsule_penetration(points, radius, half_length, depth, round_ends=True):
     return np.where(r < radius, np.maximum(chord - (radius - depth), 0.0), 0.0)
 
 
-def test_ps06_capsule_penetration_rejects_an_endless_rod():
-    assert ps06_rod.check_capsule_penetration(capsule_penetration) == 3
+def test_ps06_capsule_penetration_rejects_an_endless_rod(capsys):
+    ps06_rod.check_capsule_penetration(capsule_penetration)
+    assert passed(capsys) == 3
     with pytest.raises(course.CheckFailed, match="capsule_penetration.*round"):       # an infinite cylinder
         ps06_rod.check_capsule_penetration(lambda *a: capsule_penetration(*a, round_ends=False))
     with pytest.raises(course.CheckFailed, match="entries differ"):                  # forgot R - depth
         ps06_rod.check_capsule_penetration(lambda p, r, h, d: capsule_penetration(p, r, h, r))
 
 
-def test_ps06_pose_error_rejects_the_printed_formula_and_a_thin_rod():
+def test_ps06_pose_error_rejects_the_printed_formula_and_a_thin_rod(capsys):
     def pose_error(states, goals, diameter, r_g=None, squared=True):
         r_g = np.sqrt(120.0 ** 2 / 12 + (diameter / 2) ** 2 / 4) if r_g is None else r_g
         d = states - goals
         angle = (r_g * d[:, 2]) ** 2 if squared else r_g * d[:, 2] ** 2
         return np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2 + angle)
 
-    assert ps06_rod.check_pose_error(pose_error) == 3
+    ps06_rod.check_pose_error(pose_error)
+
+    assert passed(capsys) == 3
     with pytest.raises(course.CheckFailed, match="radius of gyration"):               # eq. (6) as printed
         ps06_rod.check_pose_error(lambda s, g, d: pose_error(s, g, d, squared=False))
     with pytest.raises(course.CheckFailed, match="radius of gyration"):               # a thin rod, L / sqrt(12)
         ps06_rod.check_pose_error(lambda s, g, d: pose_error(s, g, d, r_g=120.0 / np.sqrt(12)))
 
 
-def test_ps06_along_axis_aliasing_rejects_comparing_a_pose_with_itself():
-    assert ps06_rod.check_along_axis_aliasing(lambda env, states: aliasing.axis_aliasing(env, states, 1)) == 2
+def test_ps06_along_axis_aliasing_rejects_comparing_a_pose_with_itself(capsys):
+    ps06_rod.check_along_axis_aliasing(lambda env, states: aliasing.axis_aliasing(env, states, 1))
+    assert passed(capsys) == 2
 
     def with_itself(env, states):
         line = aliasing.scan_line(env, 1)
@@ -371,20 +431,22 @@ def test_ps06_along_axis_aliasing_rejects_comparing_a_pose_with_itself():
         ps06_rod.check_along_axis_aliasing(with_itself)
 
 
-def test_ps07_relative_pose_rejects_world_offsets_and_unwrapped_angles():
+def test_ps07_relative_pose_rejects_world_offsets_and_unwrapped_angles(capsys):
     def relative_pose(gripper, pole, frame=True, wrap=True):
         x, y = pole.world_to_local(gripper.position) if frame else gripper.position - pole.position
         theta = gripper.angle - pole.angle
         return np.array([x, y, (theta + np.pi) % (2 * np.pi) - np.pi if wrap else theta])
 
-    assert ps07_cartpole.check_relative_pose(relative_pose) == 5
+    ps07_cartpole.check_relative_pose(relative_pose)
+
+    assert passed(capsys) == 5
     with pytest.raises(course.CheckFailed, match="pole's frame"):
         ps07_cartpole.check_relative_pose(lambda g, p: relative_pose(g, p, frame=False))
     with pytest.raises(course.CheckFailed, match="wrapped"):
         ps07_cartpole.check_relative_pose(lambda g, p: relative_pose(g, p, wrap=False))
 
 
-def test_ps07_friction_grasp_rejects_a_spring_back_and_newtons():
+def test_ps07_friction_grasp_rejects_a_spring_back_and_newtons(capsys):
     def make_grasp(gripper, pole, bias=0.0, newton=1000.0):
         slide = pymunk.PivotJoint(gripper, pole, gripper.position)
         twist = pymunk.GearJoint(gripper, pole, pole.angle - gripper.angle, 1.0)
@@ -392,7 +454,9 @@ def test_ps07_friction_grasp_rejects_a_spring_back_and_newtons():
         slide.max_bias = twist.max_bias = bias
         return [twist, slide]                         # any order
 
-    assert ps07_cartpole.check_friction_grasp(make_grasp) == 3
+    ps07_cartpole.check_friction_grasp(make_grasp)
+
+    assert passed(capsys) == 3
     with pytest.raises(course.CheckFailed, match="max_bias = 0"):        # the default max_bias pulls back
         ps07_cartpole.check_friction_grasp(lambda g, p: make_grasp(g, p, bias=float("inf")))
     with pytest.raises(course.CheckFailed, match="1000 kg mm"):          # limits in N, not the scene's units
@@ -401,11 +465,37 @@ def test_ps07_friction_grasp_rejects_a_spring_back_and_newtons():
         ps07_cartpole.check_friction_grasp(lambda g, p: [5000.0, 75000.0])
 
 
-def test_ps07_survival_curve_rejects_an_off_by_one():
+def test_ps07_survival_curve_rejects_an_off_by_one(capsys):
     def curve(steps, max_steps, strict=False):
         steps = np.asarray(steps)
         return np.array([np.mean(steps > t if strict else steps >= t) for t in range(max_steps + 1)])
 
-    assert ps07_cartpole.check_survival_curve(curve) == 3
+    ps07_cartpole.check_survival_curve(curve)
+
+    assert passed(capsys) == 3
     with pytest.raises(course.CheckFailed, match="every trial is alive"):
         ps07_cartpole.check_survival_curve(lambda s, m: curve(s, m, strict=True))
+
+
+def test_a_students_warning_is_printed_once_not_sent_to_stderr(capfd):
+    """nbgrader gives no points to a test cell that writes to stderr, even a right one that warns."""
+    def warns(*args):
+        warnings.warn("Defaulting to the SCIPY backend", UserWarning)
+        return np.clip(-(args[1] - args[2]) @ args[0].T, args[3], args[4])
+
+    ps04_lqr_mpc.check_lqr_step(warns)
+    out, err = capfd.readouterr()
+    assert err == "" and out.count("Your function warned: UserWarning: Defaulting to the SCIPY backend") == 1
+    assert "Correct: lqr_step agrees with the reference on 4 test inputs." in out
+
+
+def test_a_course_folder_holds_every_set_and_keeps_the_instructors_config(tmp_path):
+    from tvad_mini.course.nbgrader_course import CONFIG, make_course
+    (tmp_path / "nbgrader_config.py").write_text("c = get_config()  # mine\n")
+    written = make_course(tmp_path)
+    assert [p.relative_to(tmp_path).as_posix() for p in written] == [
+        f"source/ps{course.set_number(p):02d}/{p.name}" for p in sorted((ROOT / "solutions").glob("*.ipynb"))]
+    assert all(p.read_bytes() == (ROOT / "solutions" / p.name).read_bytes() for p in written)
+    assert (tmp_path / "nbgrader_config.py").read_text() == "c = get_config()  # mine\n"
+    make_course(tmp_path / "new")
+    assert (tmp_path / "new" / "nbgrader_config.py").read_text() == CONFIG

@@ -2,6 +2,8 @@
 say in plain words how the answer differs."""
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 
@@ -40,20 +42,27 @@ def describe_difference(got, want, atol: float = 1e-6, rtol: float = 1e-5) -> st
 
 
 def check_against_reference(student, reference, cases, name: str, hint: str = "",
-                            difference=describe_difference) -> int:
+                            difference=describe_difference) -> None:
     """Call `student` and `reference` on each case (a tuple of arguments) and raise CheckFailed
-    at the first case where `difference(got, want)` reports a difference. Returns the number
-    of cases checked."""
-    n = 0
+    at the first case where `difference(got, want)` reports a difference; print "Correct: ..."
+    with the number of cases when none does. The student's warnings are printed once each, not
+    sent to stderr: nbgrader's autograder gives no points to a test cell that writes to stderr."""
+    n, warned = 0, set()
     for args in cases:
-        got, want = student(*args), reference(*args)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            got = student(*args)
+        for message in (f"{w.category.__name__}: {w.message}" for w in caught):
+            if message not in warned:
+                print(f"Your function warned: {message}")
+                warned.add(message)
+        want = reference(*args)
         problem = difference(got, want)
         if problem is not None:
             shown = ", ".join(_short(a) for a in args)
             raise CheckFailed(f"{name}({shown}) is not right: {problem}." + (f" Hint: {hint}" if hint else ""))
         n += 1
     print(f"Correct: {name} agrees with the reference on {n} test inputs.")
-    return n
 
 
 SMALL = 6   # arrays up to this many entries are shown with their values
