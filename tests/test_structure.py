@@ -184,3 +184,15 @@ def test_every_world_declares_the_whole_interface():
             assert np.shape(box) == (env.state_dim,)
         assert np.all(env.check_states(goals) == goals) and env.pose_error(states, goals).shape == (5,)
         assert np.all((states >= env.state_low) & (states <= env.state_high))
+
+
+def test_float_kernels_are_pinned_to_avx2_only_on_avx512_cpus(tmp_path):
+    from tvad_mini.runtime import cpu_flags, kernel_pins
+    assert kernel_pins({"avx2", "fma", "avx512f", "avx512bw"}) == {"MKL_CBWR": "AVX2", "ATEN_CPU_CAPABILITY": "avx2"}
+    assert kernel_pins({"avx2", "fma"}) == {} and kernel_pins(set()) == {}      # AVX2-only, ARM: as they are
+    info = tmp_path / "cpuinfo"
+    info.write_text("processor\t: 0\nflags\t\t: fpu avx2 avx512f\n")
+    assert cpu_flags(info) == {"fpu", "avx2", "avx512f"} and cpu_flags(tmp_path / "missing") == set()
+    done = subprocess.run([sys.executable, "-c", "import os, tvad_mini.arrays; print(os.environ.get('MKL_CBWR'))"],
+                          capture_output=True, text=True, env={**os.environ, "MKL_CBWR": "COMPATIBLE"})
+    assert done.stdout.strip() == "COMPATIBLE"                                     # a value the user set wins
