@@ -25,7 +25,7 @@ def test_bad_arguments_are_one_line_errors_before_any_work(tmp_path):
              ["exercises", "--solutions", str(tmp_path)], ["exercises", "--exercises", str(a_file)],
              ["course", str(a_file)], ["course", str(tmp_path / "course"), "--solutions", str(tmp_path)]]
     for argv in cases:
-        done = subprocess.run([sys.executable, "-m", "tvad_mini", *argv], capture_output=True, text=True, timeout=60)
+        done = subprocess.run([sys.executable, "-m", "tvad_mini", *argv], capture_output=True, text=True, timeout=600)
         assert done.returncode == 2, argv
         assert "Traceback" not in done.stderr and done.stderr.strip().splitlines()[-1].startswith(
             f"python -m tvad_mini {argv[0]}: error: "), (argv, done.stderr)

@@ -122,7 +122,60 @@ def test_pretrained_interrupted_mid_training_leaves_the_cache_as_it_was(monkeypa
             raise KeyboardInterrupt
         return real_step(self, *args, **kwargs)
     monkeypatch.setattr(torch.optim.Adam, "step", step_then_ctrl_c)
-    with pytest.raises(KeyboardInterrupt):
+    with pytest.raises(KeyboardInterrupt), pytest.warns(UserWarning, match="retraining"):
         pretrained("moving_block", "ae")
     assert calls["n"] == 5                                  # it was training when the interrupt came
     assert [p.name for p in tmp_path.iterdir()] == [path.name] and path.read_bytes() == b"a damaged cache file"
+
+
+@pytest.fixture
+def instant_recipes(monkeypatch, tmp_path):
+    """pretrained with an empty cache in tmp_path, whose training makes untrained recipe models
+    at once; returns the list of the kinds it trained."""
+    from tvad_mini import recipes
+    monkeypatch.setenv("TVAD_CACHE", str(tmp_path / "cache"))
+    trained = []
+
+    def untrained(name, kind, seed, progress):
+        trained.append(kind)
+        spec = recipes.recipe(name, kind, seed)
+        return tv.make_model(kind, recipes.recipe_env(name), **{"init_seed": spec["seed"], **spec["config"]})
+
+    monkeypatch.setattr(recipes, "train_recipe", untrained)
+    return trained
+
+
+def test_pretrained_retrains_a_foreign_or_damaged_file_and_names_it(instant_recipes):
+    import re
+    import warnings
+    from tvad_mini.recipes import pretrained
+    path = cache_path("moving_block", "ae")
+    path.parent.mkdir(parents=True)
+    tv.make_model("e2c", tv.make_env("moving_block")).save(path)            # an e2c file where the ae belongs
+    with pytest.warns(UserWarning, match=re.escape(f"retraining {path}: it holds an e2c model, not ae")):
+        assert pretrained("moving_block", "ae").kind == "ae"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert pretrained("moving_block", "ae").kind == "ae" and instant_recipes == ["ae"]   # cached now: no warning
+    tv.make_model("ae", tv.make_env("moving_block", window="full")).save(path)   # another world's ae
+    with pytest.warns(UserWarning, match="its world is"):
+        pretrained("moving_block", "ae")
+    tv.make_model("ae", tv.make_env("moving_block"), hidden=16).save(path)       # another recipe's config
+    with pytest.warns(UserWarning, match="its config"):
+        pretrained("moving_block", "ae")
+    path.write_bytes(path.read_bytes()[:1000])                                  # truncated
+    with pytest.warns(UserWarning, match=re.escape(f"retraining {path}: {path} is not a readable")):
+        pretrained("moving_block", "ae")
+    assert instant_recipes == ["ae"] * 4
+
+
+def test_pretrained_refuses_a_cache_it_cannot_write_before_training(instant_recipes, monkeypatch, tmp_path):
+    from tvad_mini.recipes import pretrained
+    (tmp_path / "a_file").write_text("")
+    monkeypatch.setenv("TVAD_CACHE", str(tmp_path / "a_file"))
+    with pytest.raises(ValueError, match="is a file, not a folder"):
+        pretrained("moving_block", "ae")
+    monkeypatch.setenv("TVAD_CACHE", str(tmp_path / "a_file" / "below"))
+    with pytest.raises(ValueError, match="cannot be written|is a file"):
+        pretrained("moving_block", "ae")
+    assert instant_recipes == []                                                # refused before any training

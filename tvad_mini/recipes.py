@@ -20,11 +20,13 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import warnings
 from pathlib import Path
 
 from .data import Trajectories, collect
 from .envs import make_env
 from .files import cache_dir
+from .models.config import WorldSpec
 from .models.latent_models import LatentModel, load_model, make_model
 from .settings import check_count
 from .training import TrainConfig, train
@@ -166,17 +168,50 @@ def train_recipe(name: str, kind: str, seed: int | None = None, progress: bool =
     return model
 
 
+def matches(model: LatentModel, name: str, kind: str, seed: int) -> str | None:
+    """None when `model` is what recipe `name`, `kind` and `seed` make, else what differs."""
+    spec, world = recipe(name, kind, seed), WorldSpec.of(recipe_env(name))
+    if model.kind != kind:
+        return f"it holds an {model.kind} model, not {kind}"
+    if model.world != world:
+        return f"its world is {model.world}, not the recipe's {world}"
+    expected = model.Config.make(**{"init_seed": spec["seed"], **spec["config"]})
+    if expected.latent_dim is None:
+        expected = expected.replace(latent_dim=world.action_dim)
+    if model.config != expected:
+        return f"its config {model.config} is not the recipe's {expected}"
+    return None
+
+
+def check_cache_writable(folder: Path) -> None:
+    """ValueError before any training when the cache folder cannot hold a new model file."""
+    if folder.exists() and not folder.is_dir():
+        raise ValueError(f"the model cache {folder} ($TVAD_CACHE) is a file, not a folder")
+    probe = folder
+    while not probe.exists():
+        probe = probe.parent
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise ValueError(f"the model cache {folder} ($TVAD_CACHE) cannot be written: no permission on {probe}")
+
+
 def pretrained(name: str, kind: str, seed: int | None = None, progress: bool = False) -> LatentModel:
     """The model of `kind` trained by recipe `name` with training seed `seed` (default
-    $TVAD_SEED, else 0), from the cache when it is there (trained by train_recipe and cached
-    otherwise, also when the cached file is unreadable)."""
-    spec, path = recipe(name, kind, seed), cache_path(name, kind, seed)
+    $TVAD_SEED, else 0), from the cache when it is there; trained by train_recipe and cached
+    otherwise, with a warning naming the file when a cached one is damaged or is not this
+    recipe's model. A cache folder that cannot be written is refused before any training."""
+    seed = training_seed(seed)
+    path = cache_path(name, kind, seed)
     if path.exists():
         try:
-            return load_model(path)
-        except ValueError:
-            pass  # a damaged cache file: retrain and overwrite it
-    model = train_recipe(name, kind, spec["seed"], progress)
+            model = load_model(path)
+            problem = matches(model, name, kind, seed)
+        except ValueError as err:
+            problem = str(err)
+        if problem is None:
+            return model
+        warnings.warn(f"retraining {path}: {problem}", stacklevel=2)
+    check_cache_writable(path.parent)
+    model = train_recipe(name, kind, seed, progress)
     path.parent.mkdir(parents=True, exist_ok=True)
     model.save(path)
     return model
