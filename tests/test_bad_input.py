@@ -206,3 +206,28 @@ def test_cartpole_trials_refuse_bad_counts_seeds_poses_and_controllers(count, se
     refused(lambda v: tv.cartpole_trials(env, "none", n_trials=1, max_steps=1, seed=v), seed, "seed")
     refused(env.trial(0).regrasp, state, "state")
     refused(lambda c: tv.cartpole_trials(env, c, n_trials=1, max_steps=1), "perfect", "controller")
+
+
+def test_errors_that_used_to_come_from_inside_numpy_torch_or_pymunk_name_the_argument(tmp_path):
+    from tvad_mini.evaluate import prediction_errors
+    rod, gelslim, block = tv.make_env("rod"), tv.make_env("rod", sensor="gelslim"), tv.make_env("moving_block")
+    assert rod.reference_penetration(np.zeros((0, 3))).shape == (0, 25, 20)          # an empty batch is empty
+    assert tv.make_env("cartpole").touches(np.zeros((0, 3))).shape == (0,)
+    for call, name in ((lambda: tv.collect("moving_block", 4, 3), "env"),
+                       (lambda: tv.make_env(["rod"]), "world"), (lambda: tv.make_env("rod", sensor=["bubbles"]), "sensor"),
+                       (lambda: tv.make_env("moving_block", window=["full"]), "window"),
+                       (lambda: tv.make_env("cartpole", rod_diameter_mm=80.0), "rod_diameter_mm"),
+                       (lambda: tv.make_env("cartpole").trial(0).place(float("nan"), 0.0, [0.0, 40.0, 0.0]), "cart"),
+                       (lambda: tv.make_env("cartpole").trial(0).place(0.0, "up", [0.0, 40.0, 0.0]), "tilt"),
+                       (lambda: tv.cartpole_trials(tv.make_env("cartpole"), None), "controller")):
+        refused(lambda _: call(), None, name)
+    bubbles_model = tv.make_model("ae", rod, hidden=8)
+    for data in (tv.collect(gelslim, 2, 3, seed=0), tv.collect(block, 2, 3, seed=0)):
+        refused(lambda d: prediction_errors(bubbles_model, d, horizons=(1,)), data, "test_data")
+    refused(lambda m: tv.cartpole_trials(tv.make_env("cartpole"), tv.LQR(m)), bubbles_model, "controller")
+    path = tmp_path / "data.npz"
+    tv.collect(block, 3, 2, seed=0).save(path)
+    raw = bytearray(path.read_bytes())
+    raw[len(raw) // 2: len(raw) // 2 + 40] = b"\xff" * 40                             # bytes corrupted mid-file
+    path.write_bytes(bytes(raw))
+    refused(tv.Trajectories.load, path, str(path))

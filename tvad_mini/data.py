@@ -71,7 +71,7 @@ class Trajectories:
                 arrays = {name: f[name] for name in f.files}
         except FileNotFoundError:
             raise
-        except (OSError, EOFError, ValueError, zipfile.BadZipFile, zlib.error) as err:
+        except (OSError, EOFError, ValueError, SyntaxError, zipfile.BadZipFile, zlib.error) as err:
             raise ValueError(f"{path} is not a readable Trajectories file: {err}") from err
         missing = {"states", "obs", "actions"} - set(arrays)
         if missing:
@@ -90,6 +90,8 @@ def collect(env: Env, n_traj: int, horizon: int, seed: int = 0, policy: str = "i
     latent dynamics could not represent; "uniform": actions uniform in the whole box, and
     the world clips. All trajectories advance together, one batched `env.step` per time step.
     """
+    if not isinstance(env, Env):
+        raise ValueError(f"env must be a world made by tv.make_env, got {type(env).__name__} {env!r}")
     check_count("n_traj", n_traj)
     check_count("horizon", horizon)
     if policy not in POLICIES:

@@ -45,6 +45,13 @@ def history_errors(model: LatentModel, test_data: Trajectories, horizons=(1, 5, 
 def trajectory_tensors(model: LatentModel, test_data: Trajectories, horizons) -> tuple[torch.Tensor, torch.Tensor]:
     """obs (N, T+1, *obs_shape) and actions (N, T, n_u) as float32 tensors; ValueError for a
     horizon outside 1..T."""
+    if not isinstance(test_data, Trajectories):
+        raise ValueError(f"test_data must be a tvad_mini Trajectories, got {type(test_data).__name__}")
+    if tuple(test_data.obs.shape[2:]) != model.obs_shape or test_data.actions.shape[2] != model.action_dim:
+        raise ValueError(f"test_data has observations {tuple(test_data.obs.shape[2:])} and actions of width "
+                         f"{test_data.actions.shape[2]}, but the {model.kind} model was made for observations "
+                         f"{model.obs_shape} and actions of width {model.action_dim} (world {model.world.name!r}, "
+                         f"{model.world.settings})")
     horizon = test_data.horizon
     if min(horizons) < 1 or max(horizons) > horizon:
         raise ValueError(f"horizons must be in 1..{horizon} (the test horizon), got {list(horizons)}")

@@ -9,7 +9,7 @@ WORLDS = {"moving_block": MovingBlock, "rod": RodGrasp, "cartpole": TactileCartp
 
 def make_env(name: str, **options) -> Env:
     """Build a world by name: one of WORLDS' keys."""
-    if name not in WORLDS:
+    if not isinstance(name, str) or name not in WORLDS:
         raise ValueError(f"unknown world {name!r}; expected one of {sorted(WORLDS)}")
     return WORLDS[name](**options)
 

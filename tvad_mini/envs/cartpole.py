@@ -26,6 +26,7 @@ import numpy as np
 import pymunk
 
 from ..arrays import as_array
+from ..settings import check_real
 from .base import as_rng
 from .rod import RodGrasp, draw_space
 
@@ -81,7 +82,8 @@ class TactileCartpole(RodGrasp):
     def touches(self, states) -> np.ndarray:
         """Whether the rod presses into the pads at all at each pose (n,) bool."""
         states = self.check_states(states)
-        return self.penetration(states).reshape(len(states), -1).max(axis=1, initial=0.0) > 0
+        depth = self.penetration(states)                                  # (n, rows, cols)
+        return depth.max(axis=(1, 2), initial=0.0) > 0
 
     def trial(self, seed) -> CartpoleTrial:
         """One trial's physics, cart at 0, pole upright, held at the goal pose; `seed` (an int
@@ -233,6 +235,8 @@ class CartpoleTrial:
     def place(self, cart: float, tilt: float, state) -> None:
         """Put the bodies where a recorded step had them, for drawing: the cart at `cart` mm,
         the pole at `tilt` rad about its hinge, the pad centre at the relative pose `state` (3,)."""
+        check_real("cart", cart)
+        check_real("tilt", tilt)
         self.cart.position = self.driver.position = (float(cart), RAIL_Y)
         self.pole.angle = float(tilt)
         self.pole.position = pymunk.Vec2d(cart, self.hinge_height) + pymunk.Vec2d(0.0, self.world.axis_end).rotated(tilt)

@@ -30,7 +30,7 @@ class MovingBlock(Env):
     scan_step = np.array([1, 1])               # the aliasing scan visits every cell
 
     def __init__(self, window: str = "centre"):
-        if window not in self.WINDOWS:
+        if not isinstance(window, str) or window not in self.WINDOWS:
             raise ValueError(f"window must be one of {list(self.WINDOWS)}, got {window!r}")
         self.window = window
         self.window_rows, self.window_cols = self.WINDOWS[window]

@@ -91,7 +91,7 @@ class RodGrasp(Env):
     scan_step = np.array([0.5, 0.5, 0.01])     # the aliasing scan's grid along each coordinate
 
     def __init__(self, sensor: str = "bubbles", rod_diameter_mm: float = 20.0):
-        if sensor not in SENSORS:
+        if not isinstance(sensor, str) or sensor not in SENSORS:
             raise ValueError(f"sensor must be one of {list(SENSORS)}, got {sensor!r}")
         check_real("rod_diameter_mm", rod_diameter_mm, minimum=0.0, strict=True)
         self.sensor = SENSORS[sensor]
@@ -244,8 +244,10 @@ class RodGrasp(Env):
         """`penetration` from pymunk: each pixel placed by the gripper body and measured by
         `Segment.point_query` (distance r - R), (n, rows, cols) mm. Slow: the test oracle."""
         states = self.check_states(states)
-        space, gripper, rod = self.scene(states[0])
         out = np.empty((len(states), self.sensor.rows, self.sensor.cols))
+        if len(states) == 0:
+            return out
+        space, gripper, rod = self.scene(states[0])
         for k, (x, y, theta) in enumerate(states):
             gripper.position, gripper.angle = (x, y), theta
             space.reindex_shapes_for_body(gripper)
