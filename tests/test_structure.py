@@ -135,7 +135,7 @@ def test_no_tab_or_other_control_character_in_course_text():
                 assert not control.search(re.sub(r"\n|\x1b\[[0-9;]*m", "", node.value)), f"{path.name} line {node.lineno}"
 
 
-WORLD_CLASSES = {"Env", "MovingBlock", "RodGrasp", "TactileCartpole"}
+WORLD_CLASSES = {"MovingBlock", "RodGrasp", "TactileCartpole"}     # Env, the interface, names no world
 
 
 def branches_on_the_world(tree: ast.AST) -> list[int]:
