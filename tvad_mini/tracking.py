@@ -6,9 +6,9 @@ observation seen, and the best one is returned.
 """
 from __future__ import annotations
 
-import torch
-
 from dataclasses import dataclass
+
+import torch
 
 from .models.latent_models import LatentModel
 from .models.loss import bce
