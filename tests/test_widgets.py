@@ -3,6 +3,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+import pytest  # noqa: E402
 
 import tvad_mini as tv  # noqa: E402
 from tvad_mini import aliasing, viz, widgets  # noqa: E402
@@ -130,3 +131,27 @@ def test_survival_curves_are_the_fraction_alive():
     assert y[0] == 1.0 and y[-1] == np.mean(result.steps >= 30)
     assert "mean" in ax.get_legend().get_texts()[0].get_text()
     plt.close("all")
+
+
+def test_explorers_refuse_bad_arguments_before_drawing():
+    from tvad_mini.protocols.cartpole import cartpole_trials
+    rod, cartpole = tv.make_env("rod"), tv.make_env("cartpole")
+    model = tv.make_model("ae", rod, hidden=8)
+    data = tv.collect(tv.make_env("moving_block"), 3, 2, seed=0)
+    block_model = tv.make_model("ad", tv.make_env("moving_block"), hidden=8)
+    tv.train(block_model, data, steps=2, progress=False)
+    results = {"none": cartpole_trials(cartpole, "none", n_trials=2, max_steps=3, seed=0)}
+    cases = [(lambda: widgets.rod_pose_explorer({}), "worlds"), (lambda: widgets.rod_control_explorer({}), "models"),
+             (lambda: widgets.rod_control_explorer({"bubbles": model}, start=(0, 10)), "start"),
+             (lambda: widgets.noise_explorer({}), "models"),
+             (lambda: widgets.noise_explorer({"ad": block_model}, n_entries=2.5), "n_entries"),
+             (lambda: widgets.tracked_trajectory(block_model, data, index=100), "index"),
+             (lambda: widgets.aliasing_explorer(rod), "env"),
+             (lambda: widgets.cartpole_trial_explorer(cartpole, results, trial=99), "trial"),
+             (lambda: widgets.cartpole_trial_explorer(rod, results), "env"),
+             (lambda: widgets.cartpole_trial_explorer(cartpole, {}), "results"),
+             (lambda: widgets.controlled_trial(tv.make_env("moving_block"), block_model, (0, 0), (1, 1),
+                                               controller="pid"), "controller")]
+    for call, name in cases:
+        with pytest.raises(ValueError, match=name):
+            call()

@@ -9,10 +9,13 @@ import torch
 from IPython.display import display
 
 from . import aliasing, viz
+from .arrays import as_array
 from .analysis import NOISE_LEVELS, noise_sensitivity
-from .envs import make_env
+from .envs import Env, make_env
 from .envs.moving_block import MovingBlock
 from .protocols import moving_block, rod
+from .protocols.cartpole import check_world
+from .settings import check_count
 from .tracking import TRACKER, LatentTracker, TrackerConfig
 from .trials import closed_loop
 
@@ -26,6 +29,13 @@ def redraw_into(out: W.Output, draw) -> None:
         plt.close(fig)
 
 
+def non_empty(value, name: str, what: str) -> dict:
+    """`value` checked: a dict with at least one entry, else a ValueError naming `name`."""
+    if not isinstance(value, dict) or not value:
+        raise ValueError(f"{name} must be a dict with at least one {what}, got {value!r}")
+    return value
+
+
 def show_aliasing(env: MovingBlock, x: int, y: int):
     """The state (x, y), the sensed window, its observation and every state aliased with it.
     Returns (figure, aliased states (m, 2))."""
@@ -36,6 +46,8 @@ def show_aliasing(env: MovingBlock, x: int, y: int):
 
 def aliasing_explorer(env: MovingBlock) -> W.Widget:
     """Sliders for x and y; shows the grid, the window, the observation and its aliases."""
+    if not (isinstance(env, Env) and env.discrete):
+        raise ValueError(f"env must be a discrete world whose states can all be listed (the moving block), got {env!r}")
     x = W.IntSlider(0, 0, int(env.state_high[0]), description="x (column)")
     y = W.IntSlider(0, 0, int(env.state_high[1]), description="y (row)")
     out = W.Output()
@@ -99,6 +111,9 @@ def tracked_trajectory(model, data, index: int, tracker: TrackerConfig = TRACKER
     """Track trajectory `index` of `data` with a LatentTracker (configured by `tracker`) and
     record, per time t: candidates (T+1, K, n_z), chosen latents (T+1, n_z), and the decoded
     prediction of x_{t+1} from the chosen latent and u_t, (T, *obs_shape)."""
+    check_count("index", index, minimum=0)
+    if index >= data.n_traj:
+        raise ValueError(f"index must be below the number of trajectories, {data.n_traj}, got {index}")
     tracker = LatentTracker(model, tracker)
     obs, actions = data.obs[index:index + 1], data.actions[index:index + 1]
     chosen, candidates = [tracker.reset(obs[:, 0])], [tracker.candidates]
@@ -126,6 +141,8 @@ def tracking_explorer(env: MovingBlock, model, data, index: int = 0) -> W.Widget
 def noise_explorer(models: dict, n_entries: int = 300, seed: int = 0) -> W.Widget:
     """A noise-level slider showing inferred against true latents of AD and VAD. Every level's
     search runs once, when the explorer is made; the slider only redraws."""
+    non_empty(models, "models", "decoder-only model ({kind: model})")
+    check_count("n_entries", n_entries)
     result = noise_sensitivity(models, levels=NOISE_LEVELS, n_entries=n_entries, seed=seed)
     level = W.SelectionSlider(options=list(NOISE_LEVELS), value=0.1, description="noise", continuous_update=False)
     out = W.Output()
@@ -150,6 +167,7 @@ def rod_pose(worlds: dict, sensor: str, x: float, y: float, theta: float):
 def rod_pose_explorer(worlds: dict) -> W.Widget:
     """Sliders for the pad's pose in the rod frame and a sensor toggle: the scene, both
     imprints, and how many poses along the scan lines share them. worlds: {sensor: env}."""
+    non_empty(worlds, "worlds", "rod world ({sensor: make_env('rod', sensor=...)})")
     low, high = next(iter(worlds.values())).state_low, next(iter(worlds.values())).state_high
     opts = {"continuous_update": False}
     x = W.FloatSlider(0.0, min=low[0], max=high[0], step=0.5, description="x [mm]", **opts)
@@ -182,6 +200,8 @@ def rod_control_explorer(models: dict, start=(-12.0, 5.0, 0.6)) -> W.Widget:
     """Pick a start pose, the sensor and the rod's diameter; one model per sensor drives the
     pad to the goal pose by LQR, and the figure shows the path and the final imprint against
     the goal's. models: {sensor: model trained on the 20 mm rod}."""
+    non_empty(models, "models", "rod model ({sensor: model})")
+    start = as_array(start, "start", (3,))
     opts = {"continuous_update": False}
     x = W.FloatSlider(start[0], min=-20, max=20, step=0.5, description="start x", **opts)
     y = W.FloatSlider(start[1], min=-20, max=50, step=0.5, description="start y", **opts)
@@ -211,6 +231,12 @@ def rod_control_explorer(models: dict, start=(-12.0, 5.0, 0.6)) -> W.Widget:
 def cartpole_trial_explorer(env, results: dict, trial: int = 0) -> W.Widget:
     """A slider over the steps of one cartpole trial and a toggle between methods: the scene,
     the imprints and the pole angle at each step. results: {method name: the cartpole's Trials}."""
+    check_world(env)
+    non_empty(results, "results", "cartpole Trials ({method: tv.cartpole_trials(...)})")
+    check_count("trial", trial, minimum=0)
+    if any(trial >= len(result.steps) for result in results.values()):
+        raise ValueError(f"trial must be below the number of trials, {min(len(r.steps) for r in results.values())}, "
+                         f"got {trial}")
     method = W.ToggleButtons(options=list(results), description="low level")
     t = W.IntSlider(0, min=0, max=max(int(results[method.value].steps[trial]) - 1, 0), description="step",
                     continuous_update=False)

@@ -61,6 +61,12 @@ class CartpolePolicy:
         return self.agent.act()
 
 
+def check_world(env) -> None:
+    """ValueError unless `env` is the cartpole world."""
+    if not isinstance(env, TactileCartpole):
+        raise ValueError(f"env must be the cartpole world (make_env('cartpole')), got {env!r}")
+
+
 def cartpole_trials(env, controller, n_trials: int = 20, max_steps: int = 200, seed: int = 0, **policy) -> Trials:
     """Table 3's protocol: n_trials cartpole trials (one physics space each, its perturbations
     drawn from a child of SeedSequence(seed)) of at most max_steps steps, the low level
@@ -74,8 +80,7 @@ def cartpole_trials(env, controller, n_trials: int = 20, max_steps: int = 200, s
     check_count("n_trials", n_trials)
     check_count("max_steps", max_steps)
     check_count("seed", seed, minimum=0)
-    if not isinstance(env, TactileCartpole):
-        raise ValueError(f"env must be the cartpole world (make_env('cartpole')), got {env!r}")
+    check_world(env)
     seeds = np.random.SeedSequence(seed).spawn(n_trials + 1)
     policy = CartpolePolicy(env, controller, n_trials, seed=int(seeds[-1].generate_state(1)[0] >> 1), **policy)
     trials = [env.trial(np.random.default_rng(s)) for s in seeds[:-1]]
