@@ -48,6 +48,9 @@ EXPLORER_CALL = re.compile(r"(?<!def )\b\w+_explorer\s*\(")
 TRACEBACK = re.compile(r"Traceback \(most recent call last\)|^\s*[\w.]*(Error|Exception)\b", re.M)
 # the plain-text repr of a progress bar drawn as text (tqdm without its notebook widget)
 TQDM_TEXT = re.compile(r"\d+/\d+ \[\d+:\d+<|\d+(\.\d+)?(it/s|s/it)\]")
+# a Markdown table printed as text, not rendered: its rule line `|---|---|`
+MARKDOWN_TABLE = re.compile(r"^\s*\|(\s*:?-{3,}:?\s*\|)+\s*$", re.M)
+MARKDOWN = "text/markdown"
 
 
 def widget_class_names() -> list[str]:
@@ -313,6 +316,8 @@ def problems(page) -> dict:
                            for m in FALLBACK.finditer(o["text"])],
         "tqdm as text": [f"cell {o['cell']}: {o['text'][:120]!r}" for o in outputs
                          if o["mime"] is not None and TQDM_TEXT.search(o["text"])],
+        "markdown as text": [f"cell {o['cell']}" for o in outputs
+                             if o["mime"] not in (None, MARKDOWN) and MARKDOWN_TABLE.search(o["text"])],
         "loading widgets": [f"cell {o['cell']}" for o in outputs
                             if "Loading widget" in o["text"] or "Error displaying widget" in o["text"]],
     }
@@ -438,7 +443,9 @@ PROBE = [
     "from tqdm import tqdm\nfor _ in tqdm(range(3)): pass",
     # widgets shown as text, and a figure shown as text
     "import ipywidgets as W, matplotlib.pyplot as plt\nprint(repr(W.VBox([W.IntSlider(3)])))\n"
-    "print(repr(plt.figure())); plt.close('all')",
+    "print(repr(plt.figure())); plt.close('all')\n"
+    # a Markdown table printed as text, and one rendered
+    "from IPython.display import Markdown\nprint('| a | b |\\n|---|---|\\n| 1 | 2 |')\ndisplay(Markdown('| a | b |\\n|---|---|'))",
     # two explorers that redraw, and one whose figure never changes
     "from tvad_mini import widgets\nwidgets.aliasing_explorer(env)",
     # (its slider has one value: the interaction takes the toggle buttons)
@@ -454,8 +461,8 @@ PROBE = [
 
 def test_checks_catch_failures(lab, browser):
     """The checks above find what they look for: a probe notebook with a failing cell, a text
-    progress bar, widgets shown as text, an explorer that never redraws and one that does not
-    render."""
+    progress bar, widgets shown as text, a Markdown table printed as text, an explorer that
+    never redraws and one that does not render."""
     nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(source) for source in PROBE])
     nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
     nbformat.write(nb, lab.root / "probe.ipynb")
@@ -468,6 +475,7 @@ def test_checks_catch_failures(lab, browser):
         assert [t.split(": ", 1)[1] for t in found.pop("text fallbacks")] == [
             "VBox(children=", "IntSlider(value=", "<Figure size 640x480 with"]
         assert [t.split(":")[0] for t in found.pop("tqdm as text")] == ["cell 1"]
+        assert found.pop("markdown as text") == ["cell 2"]                      # the printed one only
         assert not found
         assert page.locator(".jp-Cell").nth(0).locator(".widget-hprogress").count() == 1   # the bar is a widget
         assert any("harmless" in text for text in stderr_texts(page))
