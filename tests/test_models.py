@@ -220,3 +220,16 @@ def test_a_temporary_file_left_by_a_kill_goes_at_the_next_write(tmp_path, traine
     trained["ae"].save(tmp_path / "m.pt")
     # the hour-old one was a killed writer's; a recent one may belong to a writer still at work
     assert sorted(p.name for p in tmp_path.iterdir()) == [".m.pt.def456.tmp", "m.pt"]
+
+
+def test_load_refuses_changed_metadata(tmp_path, trained):
+    """The checksum covers what changes behaviour besides the weights: kind, world, config."""
+    trained["ae"].save(tmp_path / "good.pt")
+    for key, change in (("world", lambda w: {**w, "action_high": [30.0] * len(w["action_high"])}),
+                        ("config", lambda c: {**c, "hidden": c["hidden"] * 2}), ("kind", lambda k: "e2c")):
+        payload = torch.load(tmp_path / "good.pt", weights_only=True)
+        payload[key] = change(payload[key])
+        torch.save(payload, tmp_path / f"{key}.pt")
+        with pytest.raises(ValueError, match="checksum"):
+            load_model(tmp_path / f"{key}.pt")
+    assert load_model(tmp_path / "good.pt").kind == "ae"

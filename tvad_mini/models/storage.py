@@ -2,23 +2,28 @@
 with weights_only=True.
 
 {"format": FORMAT, "version": VERSION, "kind", "world" (WorldSpec.as_dict), "config",
-"state_dict", "history", "checksum"}: the checksum is a SHA-256 of every tensor's name,
-dtype, shape and bytes, because torch's zip reader does not notice damaged tensor bytes.
+"state_dict", "history", "checksum"}: the checksum is a SHA-256 of what changes the model's
+behaviour: its kind, world (the action box included) and config, and every tensor's name,
+dtype, shape and bytes (torch's zip reader does not notice damaged tensor bytes).
 """
 from __future__ import annotations
 
 import hashlib
+import json
 
 import torch
 
 from ..files import atomic_write
 
-FORMAT, VERSION = "tvad_mini.model", 2
+FORMAT, VERSION = "tvad_mini.model", 3
+BEHAVIOUR = ("kind", "world", "config")       # the payload's entries, besides the tensors, that the checksum covers
 
 
-def tensor_checksum(state: dict) -> str:
-    """SHA-256 (hex) of a state dict's tensors, in key order."""
-    digest = hashlib.sha256()
+def checksum(payload: dict) -> str:
+    """SHA-256 (hex) of a payload's BEHAVIOUR entries (as sorted JSON) and its state dict's
+    tensors, in key order."""
+    digest = hashlib.sha256(json.dumps([payload.get(key) for key in BEHAVIOUR], sort_keys=True).encode())
+    state = payload["state_dict"]
     for name in sorted(state):
         tensor = state[name].detach().cpu().contiguous()
         digest.update(f"{name}|{tensor.dtype}|{tuple(tensor.shape)}|".encode())
@@ -29,8 +34,7 @@ def tensor_checksum(state: dict) -> str:
 def write_payload(payload: dict, path) -> None:
     """Write a model's payload (without format tags) to `path` atomically."""
     with atomic_write(path) as file:
-        torch.save({"format": FORMAT, "version": VERSION, **payload,
-                    "checksum": tensor_checksum(payload["state_dict"])}, file)
+        torch.save({"format": FORMAT, "version": VERSION, **payload, "checksum": checksum(payload)}, file)
 
 
 def read_payload(path) -> dict:
@@ -49,6 +53,11 @@ def read_payload(path) -> dict:
     state = payload.get("state_dict")
     if not isinstance(state, dict) or not all(isinstance(t, torch.Tensor) for t in state.values()):
         raise ValueError(f"{path} holds a damaged tvad_mini model: no state dict of tensors")
-    if payload.get("checksum") != tensor_checksum(state):
-        raise ValueError(f"{path} holds a damaged tvad_mini model: its weights do not match their checksum")
+    try:
+        expected = checksum(payload)
+    except TypeError as err:                      # metadata that JSON cannot hold
+        raise ValueError(f"{path} holds a damaged tvad_mini model: {err}") from err
+    if payload.get("checksum") != expected:
+        raise ValueError(f"{path} holds a damaged tvad_mini model: its kind, world, config or weights do not match "
+                         f"their checksum")
     return payload
