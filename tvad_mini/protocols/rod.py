@@ -19,6 +19,6 @@ def lqr_trials(env, model, n_trials: int = TABLE2["n_trials"], steps: int = TABL
 
 
 def imprint_errors(env, trials: Trials) -> np.ndarray:
-    """Table 6: per trial the per-pixel MSE of the final imprint to the goal's, (n,)."""
+    """Table 6: per trial the per-pixel MSE of the final imprint to the goal's, (n,) float64."""
     final, goal = trials.trajectory["obs"][:, -1], env.observe(env.goal_state[None])
-    return ((final - goal) ** 2).reshape(len(final), -1).mean(axis=1)
+    return ((final - goal) ** 2).reshape(len(final), -1).mean(axis=1, dtype=np.float64)
