@@ -2,6 +2,7 @@
 import numpy as np
 import pymunk
 import pytest
+import matplotlib.pyplot as plt
 
 import tvad_mini as tv
 from tvad_mini.aliasing import axis_aliasing, matching, scan_line
@@ -21,7 +22,7 @@ def test_conventions(rod):
     np.testing.assert_allclose(rod.action_high, [6, 5, 0.09 * np.pi])
     np.testing.assert_allclose(rod.action_low, -rod.action_high)
     np.testing.assert_allclose(rod.goal_state, [0, 45, 0])
-    assert rod.settings == {"sensor": rod.sensor.name, "rod_diameter_mm": 20.0}
+    assert rod.settings == {"sensor": rod.sensor.name, "rod_diameter_mm": 20.0, "handle": "plain"}
     assert tv.make_env("rod", **rod.settings).settings == rod.settings
 
 
@@ -112,7 +113,8 @@ def test_aliasing_lies_along_the_axis(rod):
 
 def test_pymunk_scene():
     env = tv.make_env("rod", sensor="gelslim", rod_diameter_mm=15.0)
-    space, gripper, rod_shape = env.scene([1.0, 2.0, 0.5])
+    space, gripper, rod_shape, collar = env.scene([1.0, 2.0, 0.5])
+    assert collar is None
     assert isinstance(rod_shape, pymunk.Segment) and rod_shape.body.body_type == pymunk.Body.STATIC
     assert rod_shape.radius == 7.5 and tuple(rod_shape.a) == (0, -52.5) and tuple(rod_shape.b) == (0, 52.5)
     assert gripper.body_type == pymunk.Body.KINEMATIC and len(gripper.shapes) == 2
@@ -123,7 +125,8 @@ def test_pymunk_scene():
 
 @pytest.mark.parametrize("options, word", [
     ({"sensor": "digit"}, "sensor"), ({"rod_diameter_mm": 5.0}, "rod_diameter_mm"),
-    ({"rod_diameter_mm": float("nan")}, "rod_diameter_mm"), ({"rod_diameter_mm": "20"}, "rod_diameter_mm")])
+    ({"rod_diameter_mm": float("nan")}, "rod_diameter_mm"), ({"rod_diameter_mm": "20"}, "rod_diameter_mm"),
+    ({"handle": "knob"}, "handle"), ({"handle": None}, "handle")])
 def test_bad_options_are_refused(options, word):
     with pytest.raises(ValueError, match=word):
         tv.make_env("rod", **options)
@@ -144,3 +147,55 @@ def test_collect_is_deterministic_and_stays_in_bounds(rod):
     np.testing.assert_array_equal(a.obs, b.obs)
     assert a.obs.shape == (20, 11, *rod.obs_shape)
     np.testing.assert_allclose(a.states[:, 1:], a.states[:, :-1] + a.actions, atol=1e-12)
+
+
+# The rod with a collar: where aliasing costs control.
+
+@pytest.fixture(scope="module", params=SENSOR_NAMES)
+def collar(request):
+    return tv.make_env("rod", sensor=request.param, handle="collar")
+
+
+def test_collar_conventions(collar):
+    np.testing.assert_allclose(collar.goal_state, [0, 0, 0])
+    np.testing.assert_allclose(collar.state_low, [-20, -60, -np.pi / 2])
+    np.testing.assert_allclose(collar.state_high, [20, 60, np.pi / 2])
+    assert collar.axis_end == 140.0 and collar.settings["handle"] == "collar"
+    assert tv.make_env("rod", **collar.settings).settings == collar.settings
+    # the radius: 12 mm on the collar, 10 mm off it, 11 mm at mid-ramp (the collar is 10 mm long there)
+    np.testing.assert_allclose(collar.handle.radius(np.array([0.0, 3.5, -5.0, 6.5, 40.0]), 10.0), [12, 12, 11, 10, 10])
+    # the plain rod is unchanged
+    plain = tv.make_env("rod", sensor=collar.sensor.name)
+    np.testing.assert_allclose(plain.state_high, [20, 50, np.pi / 2])
+    np.testing.assert_allclose(plain.goal_state, [0, 45, 0])
+
+
+def test_collar_renderer_agrees_with_pymunk(collar):
+    on_ramps = [[0.0, 5.0, 0.0], [3.0, -5.5, 0.3], [-8.0, 20.0, -1.2], [0.0, 30.0, 0.0]]
+    states = np.concatenate([collar.sample_states(4, 5), on_ramps])
+    reference = collar.reference_penetration(states)
+    np.testing.assert_allclose(collar.penetration(states), reference, rtol=0, atol=1e-9)
+    # the collar presses in deeper than the nominal squeeze: 2 mm more at its top
+    assert reference.max() == pytest.approx(collar.sensor.depth + 2.0, abs=0.05)
+
+
+def test_collar_is_in_the_scene_and_the_drawing(collar):
+    space, _, rod_shape, shape = collar.scene([0.0, 0.0, 0.0])
+    assert isinstance(shape, pymunk.Poly) and shape in space.shapes and len(shape.get_vertices()) == 8
+    assert max(v.x for v in shape.get_vertices()) == pytest.approx(12.0)
+    ax = collar.draw([0.0, 10.0, 0.0])
+    assert ax.get_ylim()[0] < -60 < 60 < ax.get_ylim()[1]
+    plt.close("all")
+
+
+def test_collar_aliasing_is_two_sided(collar):
+    """Away from the collar the imprint hides where along the rod the pad is, on either side of
+    the goal: every aliased pose shares its imprint with poses above and below the goal."""
+    from tvad_mini.protocols.rod import two_sided
+    states = collar.sample_states(150, 11)
+    aliased = axis_aliasing(collar, states, axis=1)
+    assert 0.25 <= aliased.mean() <= 0.7
+    np.testing.assert_array_equal(two_sided(collar, states), aliased)
+    assert not two_sided(collar, collar.goal_state[None])[0]
+    plain = tv.make_env("rod", sensor=collar.sensor.name)
+    assert not two_sided(plain, plain.sample_states(60, 11)).any()          # the plain rod's aliasing is one-sided

@@ -31,8 +31,9 @@ class Env:
     (each (dim,)), the aliasing scales `distinct` and `scan_step` (each (state_dim,): two
     states this far apart in one coordinate are different; the aliasing scan's grid), and
     `check_states`, `sample_states`, `sample_actions_in_bounds`, `observe`, `step`,
-    `pose_error`, `goal_states` (the goals of the world's control protocol) and `draw` (the
-    scene at a state, on matplotlib axes). `settings` holds the keyword arguments the world
+    `pose_error`, `goal_states` (the goals of the world's control protocol), `class_candidates`
+    (the states an observation's class is looked up among) and `draw` (the scene at a state, on
+    matplotlib axes). `settings` holds the keyword arguments the world
     was made with (make_env(name, **settings) makes it again).
     """
 
@@ -68,6 +69,16 @@ class Env:
     def goal_states(self, n: int, rng) -> np.ndarray:
         """n goals of the world's control protocol, (n, state_dim)."""
         raise NotImplementedError
+
+    def class_candidates(self, states) -> np.ndarray:
+        """For each state (n, state_dim), the states whose observations are compared with its own
+        to find its class (every state whose observation is alike), (n, m, state_dim): every state
+        of a discrete world; for a continuous one, a reference set dense enough that the class
+        stops changing. The state itself is among them."""
+        if not self.discrete:
+            raise NotImplementedError(f"{self.name} declares no reference set for observation classes")
+        states = self.check_states(states)
+        return np.broadcast_to(self.all_states()[None], (len(states), *self.all_states().shape))
 
     def draw(self, state, ax=None, **options):
         """The scene at `state` (state_dim,) on matplotlib axes `ax` (new ones if None); returns ax."""

@@ -17,8 +17,10 @@ s' = clip(s + clip(u)); the high level, from proprioception only, assumes s = th
 the gripper about the hinge that this implies by minus the pole angle it implies (0.3 s, then
 0.1 s settling). A trial starts with the cart at 0, the pole upright and s = the goal
 (0, 40, 0) mm, mm, rad (the rod world's goal is 5 mm higher, too near the state box's y = 50 mm
-for the upward slip of a perturbation). The trial fails when the rod slips out of hand (s leaves the state box, or the
-pads no longer touch the rod) or drops (|pole angle| > pi/4, or the pole touches the ground).
+for the upward slip of a perturbation); with handle="collar" the pole is the 300 mm rod with a
+collar and the goal (0, 0, 0), the collar centred in the hand. The trial fails when the rod
+slips out of hand (s leaves the state box, or the pads no longer touch the rod) or drops
+(|pole angle| > pi/4, or the pole touches the ground).
 """
 from __future__ import annotations
 
@@ -46,7 +48,7 @@ PERTURB_MM = 25.0                       # dc ~ U(-PERTURB_MM, PERTURB_MM)
 PERTURB_S, TURN_S, SETTLE_S = 0.4, 0.3, 0.1
 MAX_ANGLE = np.pi / 4                   # rad: a pole tilted further has dropped
 POLE, GROUND = 1, 2                     # collision types
-GOAL_STATE = np.array([0.0, 40.0, 0.0])  # 5 mm below the rod world's goal: room for the slip along the rod
+GOAL_STATE = np.array([0.0, 40.0, 0.0])  # plain handle: 5 mm below the rod world's goal, room for the slip along the rod
 
 SLIP, DROP = "slip", "drop"             # why a trial ends (or None while it goes on)
 
@@ -71,13 +73,14 @@ class TactileCartpole(RodGrasp):
 
     name = "cartpole"
 
-    def __init__(self, sensor: str = "bubbles", rod_diameter_mm: float = 20.0):
-        super().__init__(sensor, rod_diameter_mm)
+    def __init__(self, sensor: str = "bubbles", rod_diameter_mm: float = 20.0, handle: str = "plain"):
+        super().__init__(sensor, rod_diameter_mm, handle)
         if self.radius >= HINGE_HEIGHT - GROUND_RADIUS:
             raise ValueError(f"rod_diameter_mm must be below {2 * (HINGE_HEIGHT - GROUND_RADIUS):g} for the cartpole: "
                              f"the pole is hinged {HINGE_HEIGHT:g} mm above the ground at its lower cap's centre, so a "
                              f"thicker one rests in the ground; got {rod_diameter_mm!r}")
-        self.goal_state = GOAL_STATE.copy()
+        if self.handle.name == "plain":
+            self.goal_state = GOAL_STATE.copy()
 
     def touches(self, states) -> np.ndarray:
         """Whether the rod presses into the pads at all at each pose (n,) bool."""
@@ -99,7 +102,8 @@ class TactileCartpole(RodGrasp):
         trial = self.trial(0)
         trial.place(cart, tilt, self.goal_state if state is None else state)
         draw_space(trial.space, ax)
-        ax.set(xlim=(cart - 110, cart + 110), ylim=(-10, 190), aspect="equal", xlabel="x [mm]", ylabel="height [mm]",
+        top = max(190.0, HINGE_HEIGHT + self.goal_state[1] + self.axis_end + 60)
+        ax.set(xlim=(cart - 110, cart + 110), ylim=(-10, top), aspect="equal", xlabel="x [mm]", ylabel="height [mm]",
                title=title if title is not None else f"cart {cart:.1f} mm, pole {tilt:+.3f} rad")
         return ax
 
@@ -134,9 +138,12 @@ class CartpoleTrial:
         self.hinge_height = HINGE_HEIGHT
         self.pole = pymunk.Body()
         self.pole.position = (0.0, self.hinge_height + rod.axis_end)
-        capsule = pymunk.Segment(self.pole, (0.0, -rod.axis_end), (0.0, rod.axis_end), rod.radius)
+        capsule, collar = rod.rod_shapes(self.pole)
         capsule.mass, capsule.collision_type = POLE_KG, POLE
         capsule.filter = cart_box.filter = pymunk.ShapeFilter(group=1)
+        collars = [] if collar is None else [collar]
+        for shape in collars:
+            shape.sensor, shape.filter = True, capsule.filter    # drawn; the capsule carries the mass
         hinge = pymunk.PivotJoint(self.cart, self.pole, (0.0, self.hinge_height))
 
         self.gripper = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
@@ -144,7 +151,7 @@ class CartpoleTrial:
         for pad in pads:
             pad.sensor = True
             pad.color = (70, 130, 180, 110)         # translucent, for DrawOptions
-        space.add(ground, self.driver, self.cart, cart_box, rail, drive, self.pole, capsule, hinge,
+        space.add(ground, self.driver, self.cart, cart_box, rail, drive, self.pole, capsule, *collars, hinge,
                   self.gripper, *pads)
         self.on_ground = False
         space.on_collision(POLE, GROUND, begin=self._touch_ground)

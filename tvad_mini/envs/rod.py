@@ -2,16 +2,23 @@
 
 The world is the pad plane. Rod frame: origin at the rod's centre, +y along its axis towards
 the free tip, +x across it. The state s = (x, y, theta) (mm, mm, rad) is the pose of the pad
-centre in the rod frame, in the box [-20, 20] x [-20, 50] x [-pi/2, pi/2]. An action is a
+centre in the rod frame, in the box S = [-20, 20] x [-20, 50] x [-pi/2, pi/2]. An action is a
 regrasp s' = clip(s + clip(u, U), S), translation in the rod frame and rotation about the pad
 centre, with U = [-6, 6] x [-5, 5] x [-0.09 pi, 0.09 pi].
 
 The imprint: a pad pixel at pad coordinates (u, v) lies at q = (x, y) + Rot(theta) (u, v);
-with r its distance to the rod's axis segment and delta the squeeze depth, the pad is pressed
-in by max(0, sqrt(R^2 - r^2) - (R - delta)) mm. Each sensor smooths that penetration and maps
-it to [0, 1]; channel 0 is the left finger, channel 1 the right (channel 0 mirrored in u:
-the two cameras face each other). Along the axis, wherever neither end of the rod is in view,
-the imprint does not change: the geometric aliasing of this world.
+with r its distance to the rod's axis segment, R(a) the rod's radius at its axial position a
+and delta the squeeze depth, the pad is pressed in by max(0, sqrt(R(a)^2 - r^2) - (R0 - delta))
+mm, R0 the nominal radius: the pads close to the nominal rod's squeeze. Each sensor smooths
+that penetration and maps it to [0, 1]; channel 0 is the left finger, channel 1 the right
+(channel 0 mirrored in u: the two cameras face each other). Along the axis, wherever neither
+end of the rod is in view, the imprint does not change: the geometric aliasing of this world.
+
+Two handles (`handle`): "plain", the paper's 120 mm rod, goal (0, 45, 0) near its tip, every
+aliased pose below the goal; "collar", a 300 mm rod whose ends never come into view, with a
+collar at its middle (10 mm long at mid-ramp, 4 mm thicker, its edges ramped over 3 mm), y in
+[-60, 60] mm and the goal (0, 0, 0) on the collar: poses on both sides of the goal then share
+an imprint, and what the imprint hides matters for the move.
 
 The scene is a pymunk Space (the rod a static capsule, the gripper a kinematic body carrying
 the pads); `reference_penetration` takes the penetration from pymunk's point queries and is
@@ -29,11 +36,46 @@ from ..arrays import as_array
 from ..settings import check_real
 from .base import Env, as_rng, sampler
 
-ROD_LENGTH_MM = 120.0                          # tip to tip
-STATE_LOW = np.array([-20.0, -20.0, -np.pi / 2])
-STATE_HIGH = np.array([20.0, 50.0, np.pi / 2])
 ACTION_HIGH = np.array([6.0, 5.0, 0.09 * np.pi])
-GOAL_STATE = np.array([0.0, 45.0, 0.0])        # rod centred and aligned, tip 15 mm above the pad centre
+X_RANGE, THETA_RANGE = (-20.0, 20.0), (-np.pi / 2, np.pi / 2)
+
+
+@dataclass(frozen=True)
+class Handle:
+    """The rod's shape: `length` mm tip to tip and, at its middle, a collar `collar_length` mm
+    long (measured at mid-ramp) and `collar_rise` mm thicker in radius, its edges ramped
+    linearly over `ramp` mm; with the y range of the state box and the goal's y (mm)."""
+
+    name: str
+    length: float
+    y_range: tuple[float, float]
+    goal_y: float
+    collar_length: float = 0.0
+    collar_rise: float = 0.0
+    ramp: float = 0.0
+
+    def radius(self, axial: np.ndarray, nominal: float) -> np.ndarray:
+        """The rod's radius (mm) at axial positions `axial` (any shape, mm from the middle)."""
+        if self.collar_rise == 0:
+            return np.full(np.shape(axial), nominal)
+        rise = np.clip((self.collar_length / 2 + self.ramp / 2 - np.abs(axial)) / self.ramp, 0.0, 1.0)
+        return nominal + self.collar_rise * rise
+
+    def collar_outline(self, nominal: float) -> list[tuple[float, float]]:
+        """The collar's outline in the rod frame, a convex polygon (8 corners, mm); [] without one."""
+        if self.collar_rise == 0:
+            return []
+        outer, inner = self.collar_length / 2 + self.ramp / 2, self.collar_length / 2 - self.ramp / 2
+        top = nominal + self.collar_rise
+        half = [(nominal, outer), (top, inner), (top, -inner), (nominal, -outer)]
+        return half + [(-x, y) for x, y in reversed(half)]
+
+
+HANDLES = {
+    "plain": Handle("plain", length=120.0, y_range=(-20.0, 50.0), goal_y=45.0),   # goal: tip 15 mm above the pad centre
+    "collar": Handle("collar", length=300.0, y_range=(-60.0, 60.0), goal_y=0.0,
+                     collar_length=10.0, collar_rise=2.0, ramp=3.0),
+}
 
 
 @dataclass(frozen=True)
@@ -85,41 +127,43 @@ class RodGrasp(Env):
     action_dim = 3
     action_low = -ACTION_HIGH
     action_high = ACTION_HIGH
-    state_low = STATE_LOW
-    state_high = STATE_HIGH
     distinct = np.array([2.0, 2.0, 0.05])      # poses this far apart in one coordinate are different
     scan_step = np.array([0.5, 0.5, 0.01])     # the aliasing scan's grid along each coordinate
 
-    def __init__(self, sensor: str = "bubbles", rod_diameter_mm: float = 20.0):
+    def __init__(self, sensor: str = "bubbles", rod_diameter_mm: float = 20.0, handle: str = "plain"):
         if not isinstance(sensor, str) or sensor not in SENSORS:
             raise ValueError(f"sensor must be one of {list(SENSORS)}, got {sensor!r}")
+        if not isinstance(handle, str) or handle not in HANDLES:
+            raise ValueError(f"handle must be one of {list(HANDLES)}, got {handle!r}")
         check_real("rod_diameter_mm", rod_diameter_mm, minimum=0.0, strict=True)
-        self.sensor = SENSORS[sensor]
-        if not 2 * self.sensor.depth < rod_diameter_mm < ROD_LENGTH_MM:
+        self.sensor, self.handle = SENSORS[sensor], HANDLES[handle]
+        if not 2 * self.sensor.depth < rod_diameter_mm < self.handle.length:
             raise ValueError(f"rod_diameter_mm must lie between twice the {sensor} squeeze depth "
-                             f"({2 * self.sensor.depth} mm) and the rod's length ({ROD_LENGTH_MM} mm), "
+                             f"({2 * self.sensor.depth} mm) and the rod's length ({self.handle.length} mm), "
                              f"got {rod_diameter_mm!r}")
         self.rod_diameter_mm = float(rod_diameter_mm)
-        self.radius = self.rod_diameter_mm / 2
-        self.axis_end = ROD_LENGTH_MM / 2 - self.radius      # the axis segment is (0, +-axis_end)
+        self.radius = self.rod_diameter_mm / 2                 # R0, the nominal radius
+        self.axis_end = self.handle.length / 2 - self.radius   # the axis segment is (0, +-axis_end)
+        self.state_low = np.array([X_RANGE[0], self.handle.y_range[0], THETA_RANGE[0]])
+        self.state_high = np.array([X_RANGE[1], self.handle.y_range[1], THETA_RANGE[1]])
         self.obs_shape = (2, self.sensor.rows, self.sensor.cols)
-        self.goal_state = GOAL_STATE.copy()
+        self.goal_state = np.array([0.0, self.handle.goal_y, 0.0])
         self.pixels = self.sensor.pixel_coords()
 
     @property
     def settings(self) -> dict:
-        return {"sensor": self.sensor.name, "rod_diameter_mm": self.rod_diameter_mm}
+        return {"sensor": self.sensor.name, "rod_diameter_mm": self.rod_diameter_mm, "handle": self.handle.name}
 
     @property
     def radius_of_gyration(self) -> float:
         """The rod's radius of gyration about a transverse axis, sqrt(L^2/12 + R^2/4), mm."""
-        return float(np.sqrt(ROD_LENGTH_MM ** 2 / 12 + self.radius ** 2 / 4))
+        return float(np.sqrt(self.handle.length ** 2 / 12 + self.radius ** 2 / 4))
 
     def check_states(self, states, name: str = "states") -> np.ndarray:
         """Validate poses: finite (n, 3) inside the state box."""
         states = as_array(states, name, (None, 3))
         if np.any(states < self.state_low) or np.any(states > self.state_high):
-            raise ValueError(f"{name} must lie in the state box [-20, 20] mm x [-20, 50] mm x "
+            raise ValueError(f"{name} must lie in the state box [-20, 20] mm x {list(self.handle.y_range)} mm x "
                              f"[-pi/2, pi/2] rad")
         return states
 
@@ -132,6 +176,17 @@ class RodGrasp(Env):
         """The rod protocol's goals: n copies of goal_state, (n, 3) float64 (rng unused)."""
         n, _ = sampler(n, rng)
         return np.repeat(self.goal_state[None], n, axis=0)
+
+    def class_candidates(self, states) -> np.ndarray:
+        """Each pose (n, 3) and the line through it along the rod at scan_step (0.5 mm), the
+        whole y range, (n, G + 1, 3): the imprint shows x and theta (the rod's edges cross the
+        pad), so only poses along the axis can share it."""
+        states = self.check_states(states)
+        low, high, step = self.state_low[1], self.state_high[1], self.scan_step[1]
+        line = np.linspace(low, high, int(round((high - low) / step)) + 1)
+        out = np.repeat(states[:, None], len(line) + 1, axis=1)
+        out[:, 1:, 1] = line
+        return out
 
     def sample_actions_in_bounds(self, states, rng) -> np.ndarray:
         """Per state, an action uniform in the part of the action box that keeps the pose in
@@ -158,17 +213,18 @@ class RodGrasp(Env):
         c, s = np.cos(theta), np.sin(theta)
         return x + c * u - s * v, y + s * u + c * v
 
-    def depth_from_squared_distance(self, r2: np.ndarray) -> np.ndarray:
-        """Penetration in mm, max(0, sqrt(R^2 - r^2) - (R - delta)), of a pad point at squared
-        distance r2 (mm^2) from the rod's axis segment (zero outside the rod, as delta < R)."""
-        chord = np.sqrt(np.maximum(self.radius ** 2 - r2, 0.0))
+    def depth(self, r2: np.ndarray, radius: np.ndarray) -> np.ndarray:
+        """Penetration in mm, max(0, sqrt(R(a)^2 - r^2) - (R0 - delta)), of a pad point at squared
+        distance r2 (mm^2) from the rod's axis segment where the rod's radius is `radius` (mm)."""
+        chord = np.sqrt(np.maximum(radius ** 2 - r2, 0.0))
         return np.maximum(chord - (self.radius - self.sensor.depth), 0.0)
 
     def penetration(self, states) -> np.ndarray:
         """How far the rod presses into the pad at each pixel, (n, rows, cols) mm: batched numpy."""
         qx, qy = self.pad_points(states)
-        beyond = qy - np.clip(qy, -self.axis_end, self.axis_end)       # along the axis, past its ends
-        return self.depth_from_squared_distance(qx * qx + beyond * beyond)
+        axial = np.clip(qy, -self.axis_end, self.axis_end)
+        beyond = qy - axial                                             # along the axis, past its ends
+        return self.depth(qx * qx + beyond * beyond, self.handle.radius(axial, self.radius))
 
     def observe(self, states) -> np.ndarray:
         """Both fingers' imprints, (n, 2, rows, cols) float32 in [0, 1]."""
@@ -193,13 +249,22 @@ class RodGrasp(Env):
 
     # pymunk: the scene itself, its drawing, and the reference renderer
 
-    def scene(self, state) -> tuple[pymunk.Space, pymunk.Body, pymunk.Segment]:
-        """A pymunk Space with the rod (a static capsule in the rod frame) and the gripper (a
-        kinematic body at the pad centre carrying the two pads, which do not collide) at
-        `state` (3,). Returns (space, gripper, rod)."""
+    def rod_shapes(self, body: pymunk.Body) -> tuple[pymunk.Segment, pymunk.Poly | None]:
+        """The rod's pymunk shapes on `body` (its frame the rod frame): the capsule of the
+        nominal radius and the collar's polygon (None for the plain handle)."""
+        rod = pymunk.Segment(body, (0.0, -self.axis_end), (0.0, self.axis_end), self.radius)
+        outline = self.handle.collar_outline(self.radius)
+        return rod, pymunk.Poly(body, outline) if outline else None
+
+    def scene(self, state) -> tuple[pymunk.Space, pymunk.Body, pymunk.Segment, pymunk.Poly | None]:
+        """A pymunk Space with the rod (a static capsule in the rod frame, and its collar) and
+        the gripper (a kinematic body at the pad centre carrying the two pads, which do not
+        collide) at `state` (3,). Returns (space, gripper, rod, collar or None)."""
         x, y, theta = self.check_states(np.reshape(as_array(state, "state", (3,)), (1, 3)))[0]
         space = pymunk.Space()
-        rod = pymunk.Segment(space.static_body, (0.0, -self.axis_end), (0.0, self.axis_end), self.radius)
+        rod, collar = self.rod_shapes(space.static_body)
+        if collar is not None:
+            space.add(collar)
         gripper = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
         gripper.position, gripper.angle = (x, y), theta
         pads = [pymunk.Poly.create_box(gripper, self.sensor.size) for _ in ("left", "right")]
@@ -208,11 +273,11 @@ class RodGrasp(Env):
             pad.color = (70, 130, 180, 110)          # translucent, for DrawOptions
         space.add(rod, gripper, *pads)
         space.reindex_shapes_for_body(gripper)
-        return space, gripper, rod
+        return space, gripper, rod, collar
 
     def pad_outline(self, state) -> np.ndarray:
         """The corners of the pad at `state` (3,) in the rod frame, (4, 2) mm."""
-        _, gripper, _ = self.scene(state)
+        gripper = self.scene(state)[1]
         return np.array([gripper.local_to_world(v) for v in next(iter(gripper.shapes)).get_vertices()])
 
     def draw(self, state, ax=None, title: str | None = None, path=None, others=()):
@@ -224,7 +289,7 @@ class RodGrasp(Env):
         import matplotlib.pyplot as plt
         from matplotlib.patches import Polygon
         ax = plt.subplots(figsize=(3.2, 3.2))[1] if ax is None else ax
-        space, gripper, _ = self.scene(state)
+        space, gripper = self.scene(state)[:2]
         draw_space(space, ax)
         others = np.asarray(others, dtype=float).reshape(-1, 3)
         if len(others):
@@ -236,25 +301,32 @@ class RodGrasp(Env):
             ax.plot(path[:, 0], path[:, 1], ".-", c="tab:red", lw=1, ms=3, label="pad centre")
         tip = gripper.local_to_world((0, self.sensor.size[1] / 2))
         ax.annotate("", xy=tip, xytext=gripper.position, arrowprops={"arrowstyle": "->", "color": "tab:blue"})
-        ax.set(xlim=(-50, 50), ylim=(-75, 85), aspect="equal", xlabel="x [mm]", ylabel="y [mm] (along the rod)",
+        ax.set(xlim=(-50, 50), ylim=(self.state_low[1] - 55, self.state_high[1] + 35), aspect="equal", xlabel="x [mm]", ylabel="y [mm] (along the rod)",
                title=title if title is not None else f"pose ({state[0]:.1f} mm, {state[1]:.1f} mm, {state[2]:.2f} rad)")
         return ax
 
     def reference_penetration(self, states) -> np.ndarray:
-        """`penetration` from pymunk: each pixel placed by the gripper body and measured by
-        `Segment.point_query` (distance r - R), (n, rows, cols) mm. Slow: the test oracle."""
+        """`penetration` from pymunk: each pixel placed by the gripper body; its distance r to
+        the axis from `Segment.point_query` (distance r - R0), its axial position from the query's
+        nearest point, and the rod's radius there from a ray across the collar's polygon
+        (`Poly.segment_query`), (n, rows, cols) mm. Slow: the test oracle."""
         states = self.check_states(states)
         out = np.empty((len(states), self.sensor.rows, self.sensor.cols))
         if len(states) == 0:
             return out
-        space, gripper, rod = self.scene(states[0])
+        space, gripper, rod, collar = self.scene(states[0])
         for k, (x, y, theta) in enumerate(states):
             gripper.position, gripper.angle = (x, y), theta
             space.reindex_shapes_for_body(gripper)
             for i, j in np.ndindex(self.pixels.shape[:2]):
                 point = gripper.local_to_world(tuple(self.pixels[i, j]))
-                r = rod.point_query(point).distance + self.radius
-                out[k, i, j] = self.depth_from_squared_distance(np.array(r * r))
+                query = rod.point_query(point)
+                r, radius = query.distance + self.radius, self.radius
+                if collar is not None:
+                    axial = float(np.clip(query.point.y, -self.axis_end, self.axis_end))
+                    hit = collar.segment_query((-2 * self.radius - 10.0, axial), (0.0, axial))
+                    radius = -hit.point.x if hit is not None else self.radius
+                out[k, i, j] = self.depth(np.array(r * r), np.array(radius))
         return out
 
 
