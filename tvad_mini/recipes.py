@@ -10,7 +10,8 @@ Tasks: "moving_block" (moves inside the grid, the reference), "moving_block_wall
 uniform in the box, so 31% of the moves hit a wall: the lesson on what walls do to linear
 latent dynamics), "moving_block_full" (the sensor sees the whole grid: no aliasing), and
 "rod_bubbles" and "rod_gelslim" (paper section 5.3: 500 trajectories of 10 regrasps on the
-20 mm rod). `pretrained(name, kind, seed)`: the training seed, which also seeds the initial
+20 mm rod), and "rod_collar_bubbles" and "rod_collar_gelslim" (the same on the rod with a
+collar, where aliasing costs control; the rod recipes unchanged). `pretrained(name, kind, seed)`: the training seed, which also seeds the initial
 weights; without one, $TVAD_SEED (default 0), so that `TVAD_SEED=1` runs every lesson on
 seed-1 models. Results depend on the seed (and on the CPU), so the course asserts only what
 holds for seeds 0, 1 and 2, and `reproduce` reports over five.
@@ -93,8 +94,13 @@ RECIPES = {
     "moving_block_walls": {"world": MOVING_BLOCK, "data": {**DATA, "policy": "uniform"}, "models": MODELS},
     "moving_block_full": {"world": {"name": "moving_block", "settings": {"window": "full"}},
                           "data": {**DATA, "policy": "in_bounds"}, "models": FULL_WINDOW_MODELS},
-    **{f"rod_{sensor}": {"world": {"name": "rod", "settings": {"sensor": sensor, "rod_diameter_mm": 20.0}},
+    **{f"rod_{sensor}": {"world": {"name": "rod", "settings": {"sensor": sensor, "rod_diameter_mm": 20.0,
+                                                               "handle": "plain"}},
                          "data": {**ROD_DATA, "policy": "in_bounds"}, "models": ROD_MODELS}
+       for sensor in ("bubbles", "gelslim")},
+    **{f"rod_collar_{sensor}": {"world": {"name": "rod", "settings": {"sensor": sensor, "rod_diameter_mm": 20.0,
+                                                                      "handle": "collar"}},
+                                "data": {**ROD_DATA, "policy": "in_bounds"}, "models": ROD_MODELS}
        for sensor in ("bubbles", "gelslim")},
 }
 
