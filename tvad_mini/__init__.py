@@ -12,6 +12,7 @@ from .version import __version__
 _EXPORTS = {
     "Trials": "trials", "LatentController": "trials", "closed_loop": "trials", "starts_and_goals": "trials",
     "cartpole_trials": "protocols.cartpole",
+    "IdealController": "ideal", "ideal_closed_loop": "ideal",
     "LQR": "control", "MPC": "control", "latent_lqr": "control",
     "Trajectories": "data", "collect": "data",
     "make_env": "envs",
@@ -22,7 +23,7 @@ _EXPORTS = {
     "LatentTracker": "tracking", "TrackerConfig": "tracking",
     "TrainConfig": "training", "train": "training",
 }
-_SUBMODULES = ("aliasing", "analysis", "course", "evaluate", "protocols", "tables", "viz", "widgets")
+_SUBMODULES = ("aliasing", "analysis", "course", "evaluate", "ideal", "protocols", "tables", "viz", "widgets")
 
 __all__ = sorted([*_EXPORTS, *_SUBMODULES, "__version__"])
 

@@ -8,6 +8,7 @@ import numpy as np
 from ..arrays import as_array
 from ..control import LQR
 from ..envs import TactileCartpole
+from ..ideal import IdealController
 from ..models.latent_models import LatentModel
 from ..settings import check_count
 from ..tracking import TRACKER
@@ -27,15 +28,20 @@ class CartpolePolicy:
     -> regrasp actions (n, 3). `controller` is a model (its LatentController with latent LQR,
     R = r I, the tracker scoring the latest `window` imprints only: the cart's pushes move the
     pose between imprints, unknown to the dynamics; the goal latent from the goal imprint),
-    "oracle" (u = goal - s, with Gaussian noise of std `pose_noise` (3,) on s if given) or
-    "none" (u = 0)."""
+    "oracle" (u = goal - s, with Gaussian noise of std `pose_noise` (3,) on s if given),
+    "none" (u = 0), or an IdealController that knows the "state" or the "observation" (no
+    filter: the pushes are unknown to any dynamics)."""
 
     def __init__(self, env, controller, n: int, seed: int, r: float = 0.1, pose_noise=None,
                  window: int = 1, n_candidates: int = TRACKER.n_candidates):
         if isinstance(controller, str) and controller not in REFERENCES:
             raise ValueError(f"controller must be a model or one of {REFERENCES}, got {controller!r}")
-        if not isinstance(controller, (str, LatentModel)):
-            raise ValueError(f"controller must be a tvad_mini model or one of {REFERENCES}, got {type(controller).__name__}")
+        if not isinstance(controller, (str, LatentModel, IdealController)):
+            raise ValueError(f"controller must be a tvad_mini model, an IdealController or one of {REFERENCES}, "
+                             f"got {type(controller).__name__}")
+        if isinstance(controller, IdealController) and controller.knows == "history":
+            raise ValueError("controller: an IdealController that knows the history cannot run the cartpole: "
+                             "the cart's pushes move the pose between imprints, unknown to the dynamics")
         if pose_noise is not None and controller != "oracle":
             raise ValueError("pose_noise is for the oracle controller only")
         self.env, self.controller = env, controller
@@ -44,7 +50,7 @@ class CartpolePolicy:
             raise ValueError(f"pose_noise must be >= 0 (a std per pose coordinate), got {self.noise}")
         self.rng = np.random.default_rng(seed)
         self.goal = np.repeat(env.goal_state[None], n, axis=0)
-        if not isinstance(controller, str):
+        if isinstance(controller, LatentModel):
             tracker = TRACKER.replace(n_candidates=n_candidates, seed=seed, window=window)
             self.agent = LatentController(controller, LQR(controller, r=r), tracker)
 
@@ -54,6 +60,9 @@ class CartpolePolicy:
         if self.controller == "oracle":
             noise = 0.0 if self.noise is None else self.rng.normal(0.0, self.noise, poses.shape)
             return self.goal - (poses + noise)
+        if isinstance(self.controller, IdealController):
+            self.controller.reset(poses, self.goal)
+            return self.controller.act()
         if last_regrasp is None:
             self.agent.reset(obs, self.env.observe(self.env.goal_state[None]))
         else:
@@ -128,3 +137,18 @@ def angle_error(trials: Trials) -> float:
     means = mean_angles(trials)
     finite = np.isfinite(means)
     return float(means[finite].mean()) if finite.any() else float("nan")
+
+
+KNOWS = ("state", "observation")       # what the ideal controllers may know here (tvad_mini.ideal)
+
+
+def ideal_trials(env, knows: str, representative: str = "nearest", n_trials: int = 20, max_steps: int = 200,
+                 seed: int = 0) -> Trials:
+    """Table 3's trials with the ideal low level that `knows` the "state" or the "observation"
+    (tvad_mini.ideal; no filter: the pushes are unknown to any dynamics)."""
+    return cartpole_trials(env, IdealController(env, knows, representative), n_trials, max_steps, seed)
+
+
+def reached(trials: Trials) -> float:
+    """The protocol's success: the fraction of trials that survive every step."""
+    return trials.alive(trials.horizon)
