@@ -190,3 +190,48 @@ def test_quick_cartpole_run(tmp_path, capsys):
         for stats in rows.values():
             row = stats["median"]
             assert 0 <= row["steps_mean"] <= 50 and row["slip"] + row["drop"] + row["cap"] == 5
+
+
+def fake_aliasing_cost_results():
+    bound = {"reached": 0.87, "error": 0.73, "steps": 10.0}
+    row = {"error": 30.0, "reached": 0.1, "failed_two_sided": 0.4, "two_sided_starts": 0.4}
+    pole = {"steps_mean": 100.0, "steps_std": 0.0, "angle": 0.01, "slip": 0, "drop": 0, "cap": 20, "aliased_seen": 0.02}
+    return {"seeds": [0, 1, 2], "tolerance_mm": 5.0, "protocol": {"n_trials": 20, "max_steps": 200},
+            "bounds": {"moving block": {"state": {**bound, "reached": 1.0}, "observation, nearest": bound},
+                       "cartpole": {"state": {**bound, "reached": 1.0}}},
+            "rod": {"bubbles": {"plain": {"vad": fake_stats(row)}, "collar": {"vad": fake_stats(row, 1.0)}}},
+            "rows": {"bubbles": {"vad": fake_stats(pole), "perfect encoder": fake_stats(pole)}}}
+
+
+def test_aliasing_cost_layout():
+    from tvad_mini.tables import aliasing_cost_tables
+    text = aliasing_cost_tables(fake_aliasing_cost_results())
+    assert "| world | state | observation, nearest |" in text
+    assert "| moving block | 100% · 0.73 | 87% · 0.73 |" in text and "| cartpole | 100% · 0.73 | - |" in text
+    assert "| VAD (ours) | 30.00 [15.00, 60.00] | 10% | 30.00 · 31.00 [15.00, 60.00] | 10% | 40% |" in text
+    assert "| perfect encoder | 100.0 [50.0, 200.0] | 0 / 0 / 20 | 2% |" in text
+
+
+def test_quick_aliasing_cost_run(tmp_path, capsys):
+    """End to end: the bounds on every world, the seed-0 bubbles models on both rods (trained and
+    cached on first use) and the collar cartpole's quick Table 3."""
+    assert main(["reproduce", "aliasing-cost", "--quick", "--no-progress", "--json", str(tmp_path / "cost.json")]) == 0
+    printed = capsys.readouterr().out
+    assert "What aliasing costs control" in printed and "Table 3 on the cartpole holding the collar, bubbles" in printed
+    numbers = json.loads((tmp_path / "cost.json").read_text())
+    bounds = numbers["bounds"]
+    assert set(bounds) == {"moving block", "rod, bubbles", "rod, gelslim", "rod with a collar, bubbles",
+                           "rod with a collar, gelslim", "cartpole, bubbles", "cartpole, gelslim",
+                           "cartpole with a collar, bubbles", "cartpole with a collar, gelslim"}
+    for world, row in bounds.items():
+        assert row["state"]["reached"] == 1.0, world
+        assert ("history, nearest" in row) == (not world.startswith("cartpole")), world
+    assert bounds["rod, bubbles"]["observation, nearest"]["reached"] == 1.0
+    assert bounds["rod with a collar, gelslim"]["history, nearest"]["reached"] == 1.0
+    assert bounds["rod with a collar, gelslim"]["observation, nearest"]["reached"] < 1.0
+    assert numbers["seeds"] == [0] and set(numbers["rod"]) == {"bubbles"}
+    for handle in ("plain", "collar"):
+        assert set(numbers["rod"]["bubbles"][handle]) == {"ae", "e2c", "ad", "vad"}
+    pole = numbers["rows"]["bubbles"]
+    assert set(pole) == {"ae", "e2c", "ad", "vad", "oracle", "perfect encoder", "none"}
+    assert pole["perfect encoder"]["median"]["steps_mean"] == pole["oracle"]["median"]["steps_mean"] == 50

@@ -85,7 +85,8 @@ def reproduce(args) -> int:
 
 TASKS = {"moving-block": "Table 1 with LQR and MPC rows", "latent-analysis": "Fig. B.4, Tables 4 and 5",
          "rod": "Tables 2 and 6, rod grasping with both sensors",
-         "cartpole": "Table 3, the tactile cartpole with both sensors"}
+         "cartpole": "Table 3, the tactile cartpole with both sensors",
+         "aliasing-cost": "ideal-controller bounds on every world, the rod and the cartpole with a collar"}
 
 
 def build_parser() -> argparse.ArgumentParser:

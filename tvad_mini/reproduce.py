@@ -22,7 +22,8 @@ from .statistics import difference, summary
 from .tables import NAMES
 from .envs import make_env
 from .files import atomic_write
-from .protocols import moving_block as block_protocol, rod as rod_protocol
+from .ideal import REPRESENTATIVES, IdealController
+from .protocols import cartpole as cartpole_protocol, moving_block as block_protocol, rod as rod_protocol
 from .protocols.cartpole import CARTPOLE_NOISE, CARTPOLE_REFERENCES, angle_error, cartpole_trials
 from .trials import closed_loop, starts_and_goals
 
@@ -314,6 +315,97 @@ def cartpole(quick: bool = False, progress: bool = True, jobs: int = 1) -> dict:
             "seconds": time.perf_counter() - start}
 
 
+# `reproduce aliasing-cost`: what collapsing aliased states costs control. Each world as its
+# protocol runs it; the cartpole's low level has no filter (the pushes are unknown to any dynamics).
+BOUND_WORLDS = {
+    "moving block": ("moving_block", {}, block_protocol),
+    **{f"rod, {sensor}": ("rod", {"sensor": sensor}, rod_protocol) for sensor in SENSORS},
+    **{f"rod with a collar, {sensor}": ("rod", {"sensor": sensor, "handle": "collar"}, rod_protocol) for sensor in SENSORS},
+    **{f"cartpole, {sensor}": ("cartpole", {"sensor": sensor}, cartpole_protocol) for sensor in SENSORS},
+    **{f"cartpole with a collar, {sensor}": ("cartpole", {"sensor": sensor, "handle": "collar"}, cartpole_protocol)
+       for sensor in SENSORS},
+}
+BOUND_TRIALS = {"moving_block": {"n_trials": 100}, "rod": {"n_trials": 100}, "cartpole": {"n_trials": 20, "max_steps": 200}}
+BOUND_TRIALS_QUICK = {"moving_block": {"n_trials": 25}, "rod": {"n_trials": 25}, "cartpole": {"n_trials": 5, "max_steps": 50}}
+COLLAR_SEEDS = (0, 1, 2)                    # the training seeds of the collar tables (--quick: one)
+HANDLES = ("plain", "collar")
+
+
+def bound_row(world: str, knows: str, representative: str, quick: bool, progress: bool = False) -> dict:
+    """One bound: the ideal controller that `knows` on BOUND_WORLDS[world]'s protocol: the
+    share of trials that reached the goal, the mean final pose error, the mean steps survived."""
+    name, settings, protocol = BOUND_WORLDS[world]
+    options = (BOUND_TRIALS_QUICK if quick else BOUND_TRIALS)[name]
+    trials = protocol.ideal_trials(make_env(name, **settings), knows, representative, **options)
+    return {"reached": protocol.reached(trials), "error": float(trials.errors.mean()),
+            "steps": float(trials.steps.mean()), **options}
+
+
+def collar_row(sensor: str, handle: str, kind: str, seed: int, quick: bool, progress: bool = False) -> dict:
+    """Table 2's protocol for one model of the rod with `handle` (its own recipe): the mean
+    final pose error, the share within rod_protocol.TOLERANCE_MM, and of the failed trials the
+    share that started where the imprint cannot tell the side of the goal."""
+    recipe_name = f"rod_{sensor}" if handle == "plain" else f"rod_collar_{sensor}"
+    env, model = recipe_env(recipe_name), pretrained(recipe_name, kind, seed=seed, progress=progress)
+    trials = rod_protocol.lqr_trials(env, model, n_trials=10 if quick else ROD_CONTROL["n_trials"])
+    failed = trials.errors > rod_protocol.TOLERANCE_MM
+    blind = rod_protocol.two_sided(env, trials.trajectory["states"][:, 0])
+    return {"error": float(trials.errors.mean()), "reached": rod_protocol.reached(trials),
+            "failed_two_sided": float(blind[failed].mean()) if failed.any() else float("nan"),
+            "two_sided_starts": float(blind.mean()), "_trials": {"error": trials.errors}}
+
+
+def collar_cartpole_row(sensor: str, method: str, seed, protocol: dict, progress: bool = False) -> dict:
+    """One row of Table 3 on the cartpole holding the collar: a model of the collar rod's recipe,
+    a reference, or the perfect encoder; with the share of the poses its low level saw that are
+    aliased along the rod."""
+    env = make_env("cartpole", sensor=sensor, handle="collar")
+    if method == "perfect encoder":
+        options = {"controller": IdealController(env, "observation")}
+    else:
+        options = CARTPOLE_REFERENCES.get(method) or {
+            "controller": pretrained(f"rod_collar_{sensor}", method, seed=seed, progress=progress)}
+    trials = cartpole_trials(env, **options, **protocol)
+    poses = trials.trajectory["poses"].reshape(-1, 3)
+    seen = np.clip(poses[np.isfinite(poses).all(axis=1)], env.state_low, env.state_high)
+    return {**cartpole_row(trials), "aliased_seen": float(aliasing.axis_aliasing(env, seen, 1).mean())}
+
+
+def aliasing_cost(quick: bool = False, progress: bool = True, jobs: int = 1) -> dict:
+    """What aliasing costs control: the ideal controllers' bounds on every world (BOUND_WORLDS;
+    state, observation and history, each acting on the nearest member or the mean), the four
+    models on the plain rod and the rod with a collar (both sensors, COLLAR_SEEDS), and Table 3
+    on the cartpole holding the collar. `quick`: fewer bound trials (BOUND_TRIALS_QUICK); the
+    models of one seed and the bubbles sensor only, 10 rod trials, the cartpole's quick protocol."""
+    check_count("jobs", jobs)
+    start = time.perf_counter()
+    seeds, sensors = ((default_seed(),), SENSORS[:1]) if quick else (COLLAR_SEEDS, SENSORS)
+    bounds = [(world, knows, representative, quick) for world, (_, _, protocol) in BOUND_WORLDS.items()
+              for knows in protocol.KNOWS for representative in REPRESENTATIVES
+              if knows != "state" or representative == "nearest"]
+    rows = run_jobs(bound_row, bounds, jobs, "bounds", progress)
+    bound_rows = {}
+    for (world, knows, representative, _), row in zip(bounds, rows):
+        bound_rows.setdefault(world, {})[f"{knows}, {representative}" if knows != "state" else knows] = row
+    rod_todo = [(sensor, handle, kind, seed, quick) for seed in seeds for sensor in sensors for handle in HANDLES
+                for kind in KINDS]
+    rod_rows = {}
+    for (sensor, handle, kind, seed, _), row in zip(rod_todo, run_jobs(collar_row, rod_todo, jobs, "collar rod", progress)):
+        rod_rows.setdefault(sensor, {}).setdefault(handle, {}).setdefault(kind, {})[seed] = row
+    protocol = CARTPOLE_QUICK if quick else CARTPOLE
+    pole_todo = [(sensor, method, seed, protocol) for seed in seeds for sensor in sensors for method in KINDS]
+    pole_todo += [(sensor, method, None, protocol) for sensor in sensors
+                  for method in ("oracle", "perfect encoder", "none")]
+    pole = by_seed(pole_todo, run_jobs(collar_cartpole_row, pole_todo, jobs, "collar cartpole", progress))
+    return {"task": "aliasing-cost", "quick": quick, "seeds": list(seeds), "bounds": bound_rows,
+            "rod": {sensor: {handle: {kind: over_seeds(runs) for kind, runs in kinds.items()}
+                             for handle, kinds in handles.items()} for sensor, handles in rod_rows.items()},
+            "rod_per_seed": rod_rows, "tolerance_mm": rod_protocol.TOLERANCE_MM, "protocol": protocol,
+            "noise": CARTPOLE_NOISE, "per_seed": pole,
+            "rows": {sensor: {method: over_seeds(runs) for method, runs in methods.items()} for sensor, methods in pole.items()},
+            "seconds": time.perf_counter() - start}
+
+
 def public(value):
     """`value` without the keys that start with "_" (models, arrays for plots), for JSON."""
     if isinstance(value, dict):
@@ -326,7 +418,8 @@ def public(value):
 TASKS = {"moving-block": (moving_block, tables.table1, moving_block_figures),
          "latent-analysis": (latent_analysis, tables.latent_tables, latent_figures),
          "rod": (rod, tables.rod_tables, None),     # lesson 06 draws the rod world
-         "cartpole": (cartpole, tables.table3, None)}   # lesson 07 draws the cartpole
+         "cartpole": (cartpole, tables.table3, None),   # lesson 07 draws the cartpole
+         "aliasing-cost": (aliasing_cost, tables.aliasing_cost_tables, None)}   # lesson 08 draws the bounds
 PARALLEL = [task for task, (measure, _, _) in TASKS.items() if "jobs" in inspect.signature(measure).parameters]
 
 

@@ -293,3 +293,60 @@ def cartpole_table(results: dict) -> str:
         lines.append(f"| {REFERENCE_NAMES.get(name, name)} | {result.steps.mean():.1f} | {result.steps.std():.1f} | "
                      f"{angle_error(result):.4f} | " + " / ".join(str(ended.count(why)) for why in ("slip", "drop", "cap")) + " |")
     return "\n".join(lines)
+
+
+def bounds_table(bounds: dict) -> str:
+    """{world: {what it knows: reproduce.bound_row}} -> one row per world: per ideal controller
+    the share of trials that reached the goal and the mean final pose error."""
+    columns = list(dict.fromkeys(column for row in bounds.values() for column in row))
+    lines = ["| world | " + " | ".join(columns) + " |", "|---" * (1 + len(columns)) + "|"]
+    for world, row in bounds.items():
+        cells = [f"{row[c]['reached']:.0%} · {row[c]['error']:.2f}" if c in row else "-" for c in columns]
+        lines.append(f"| {world} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def collar_table(rows: dict) -> str:
+    """{handle: {kind: over_seeds statistics}} of one sensor -> per model, on each rod, the mean
+    final pose error (spread over the seeds), the share of trials that reached the goal and, on
+    the collar, the share of the failed trials that started where the imprint hides the side."""
+    two, share = "{:.2f}".format, "{:.0%}".format
+    lines = ["| Method | plain rod: error [mm] | reached | collar: error [mm] | reached | "
+             "failed trials from two-sided starts |", "|---" * 6 + "|"]
+    for kind in rows["collar"]:
+        plain, collar = rows["plain"][kind], rows["collar"][kind]
+        lines.append(f"| {NAMES[kind]} | {spread(plain, 'error', two)} | {share(plain['median']['reached'])} | "
+                     f"{spread(collar, 'error', two)} | {share(collar['median']['reached'])} | "
+                     f"{share(collar['median']['failed_two_sided'])} |")
+    return "\n".join(lines)
+
+
+def aliasing_cost_tables(results: dict) -> str:
+    """`reproduce aliasing-cost`: the ideal controllers' bounds on every world, the four models
+    on the plain rod and the collar rod, and Table 3 on the cartpole holding the collar."""
+    tolerance = results["tolerance_mm"]
+    parts = ["## What aliasing costs control: ideal controllers (they know the true dynamics)",
+             "Each cell: the share of trials that reached the goal · the mean final pose error. Reached: exactly on the "
+             f"goal (moving block, cells), within {tolerance:g} mm (rod, mm), every step survived (cartpole; its error "
+             "is the pose in hand at the end). Acting on the belief's member nearest the goal or its mean; the cartpole "
+             "has no filter (the cart's pushes are unknown to any dynamics).",
+             bounds_table(results["bounds"])]
+    for sensor, rows in results["rod"].items():
+        parts += [f"## The four models on the plain rod and the rod with a collar, {sensor} (Table 2's protocol)",
+                  f"Error: median · mean [bootstrap 95% interval] over the training seeds {results['seeds']} and "
+                  f"the trials; reached: median over the seeds of the share within {tolerance:g} mm; two-sided starts: "
+                  "poses whose imprint is shared with poses on both sides of the goal.",
+                  collar_table(rows)]
+    protocol = results["protocol"]
+    for sensor, rows in results["rows"].items():
+        lines = [f"## Table 3 on the cartpole holding the collar, {sensor} ({protocol['n_trials']} trials of at most "
+                 f"{protocol['max_steps']} steps)",
+                 "| low level | steps survived | ended: slip / drop / cap (median) | aliased poses seen |", "|---|---|---|---|"]
+        for method, stats in rows.items():
+            row = stats["median"]
+            lines.append(f"| {NAMES.get(method) or REFERENCE_NAMES.get(method, method)} | "
+                         f"{spread(stats, 'steps_mean', '{:.1f}'.format)} | "
+                         + " / ".join(f"{row[why]:g}" for why in ("slip", "drop", "cap"))
+                         + f" | {row['aliased_seen']:.0%} |")
+        parts.append("\n".join(lines))
+    return "\n\n".join(parts)
