@@ -123,6 +123,37 @@ def test_cartpole_trial_explorer_follows_the_slider_and_the_method(capsys):
     plt.close("all")
 
 
+def test_belief_explorer_shows_every_belief_along_the_trial():
+    from tvad_mini.protocols.rod import lqr_trials
+    env = tv.make_env("rod", sensor="gelslim", handle="collar")
+    data = tv.collect(env, 10, 4, seed=0)
+    models = {kind: tv.make_model(kind, env, hidden=16) for kind in ("vad", "ae")}
+    for model in models.values():
+        tv.train(model, data, seed=0, progress=False, steps=3)
+    trials = lqr_trials(env, models["vad"], n_trials=2, steps=4, starts=[[0.0, 45.0, 0.0], [0.0, 2.0, 0.0]])
+    guesses = widgets.placed_guesses(env, models["vad"], models["ae"], trials, 0)
+    assert [g.shape for g in guesses.values()] == [(5, 32, 3), (5, 1, 3)]
+    box = widgets.belief_explorer(env, models["vad"], models["ae"], trials, trial=0)
+    step, out = box.children
+    step.value = 4
+    assert step.max == 4 and not plt.get_fignums()          # each redraw shows its figure and closes it
+    with pytest.raises(ValueError, match="trial"):
+        widgets.belief_explorer(env, models["vad"], models["ae"], trials, trial=2)
+    plt.close("all")
+
+
+def test_beliefs_are_drawn_where_they_are():
+    from tvad_mini.ideal import beliefs_along, ideal_closed_loop
+    env = tv.make_env("rod", sensor="bubbles", handle="collar")
+    trials = ideal_closed_loop(env, "history", [[0.0, 45.0, 0.0]], [env.goal_state], steps=6)
+    sets = beliefs_along(env, trials.trajectory["states"], trials.trajectory["actions"])
+    np.testing.assert_array_equal(np.isfinite(sets["filter"][0, :-1, :, 0]).sum(1), trials.trajectory["sizes"][0])
+    ax = viz.plot_beliefs_along(env, trials.trajectory["states"][0], {"class": sets["class"][0]})
+    points = ax.collections[0].get_offsets()
+    assert len(points) == np.isfinite(sets["class"][0, :, :, 1]).sum() and points[:, 1].max() > 30
+    plt.close("all")
+
+
 def test_survival_curves_are_the_fraction_alive():
     env = tv.make_env("cartpole")
     result = tv.cartpole_trials(env, "none", n_trials=4, max_steps=30, seed=2)

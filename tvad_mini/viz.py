@@ -225,3 +225,29 @@ def plot_survival(results: dict, ax=None, title: str = ""):
     ax.set(xlabel="steps", ylabel="fraction of trials alive", ylim=(-0.03, 1.03), title=title)
     ax.legend(fontsize=7)
     return ax
+
+
+def plot_beliefs_along(env, states, beliefs: dict, guesses: dict | None = None, axis: int = 1, upto=None, ax=None,
+                       title: str = ""):
+    """One trajectory (T+1, ds) and what was believed at each step along coordinate `axis`:
+    beliefs {label: (T+1, m, ds) with NaN outside the belief} as dots, guesses {label: (T+1, k, ds)}
+    (e.g. a tracker's candidates placed by nearest_candidates) as crosses, up to step `upto`."""
+    ax = _axes(ax)
+    states = np.asarray(states)
+    last = len(states) - 1 if upto is None else int(upto)
+    steps = np.arange(last + 1)
+    styles = iter([("tab:gray", 9, 0.35), ("tab:blue", 4, 0.9)])
+    for label, sets in beliefs.items():
+        colour, size, alpha = next(styles)
+        t, k = np.nonzero(np.isfinite(sets[:last + 1, :, axis]))
+        ax.scatter(t, sets[t, k, axis], s=size, c=colour, alpha=alpha, label=label, lw=0)
+    for (label, points), (colour, marker) in zip((guesses or {}).items(), [("tab:red", "x"), ("tab:green", "+")]):
+        points = np.asarray(points)[:last + 1]
+        t = np.repeat(steps, points.shape[1])
+        ax.scatter(t, points[:, :, axis].ravel(), s=30, c=colour, marker=marker, label=label)
+    ax.plot(steps, states[:last + 1, axis], "k.-", lw=1.2, label="true")
+    ax.axhline(env.goal_state[axis], c="k", ls=":", lw=1, label="goal")
+    ax.set(xlim=(-0.5, len(states) - 0.5), ylim=(env.state_low[axis] - 3, env.state_high[axis] + 3),
+           xlabel="step", ylabel=f"coordinate {axis} of the state", title=title)
+    ax.legend(fontsize=7, loc="upper right", ncol=2)
+    return ax

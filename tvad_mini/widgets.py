@@ -8,7 +8,7 @@ import numpy as np
 import torch
 from IPython.display import display
 
-from . import aliasing, viz
+from . import aliasing, ideal, viz
 from .arrays import as_array
 from .analysis import NOISE_LEVELS, noise_sensitivity
 from .envs import Env, make_env
@@ -258,3 +258,50 @@ def cartpole_trial_explorer(env, results: dict, trial: int = 0) -> W.Widget:
     t.observe(lambda _: redraw_into(out, draw), "value")
     redraw_into(out, draw)
     return W.VBox([method, t, out])
+
+
+def placed_guesses(env, model, encoder, trials, trial: int) -> dict:
+    """Along trial `trial` of `model`'s closed loop (tv.closed_loop's Trials), where the model's
+    tracker candidates and the `encoder` model's latent of the same imprints lie, each placed at
+    the reference state whose imprint is nearest its decoding: {label: (T+1, k, ds)}."""
+    states, obs = trials.trajectory["states"][trial], trials.trajectory["obs"][trial]
+    with torch.no_grad():
+        candidates = trials.trajectory["candidates"][trial]                                          # (T+1, K, n_z)
+        candidates = model.decode(torch.as_tensor(candidates.reshape(-1, candidates.shape[-1]))).numpy()
+        candidates = candidates.reshape(len(states), -1, *candidates.shape[1:])                       # (T+1, K, *obs)
+        encoded = encoder.decode(encoder.embed(torch.as_tensor(obs))).numpy()                        # (T+1, *obs)
+    return {f"{model.kind.upper()} tracker's candidates": np.stack([ideal.nearest_candidates(env, c, s)
+                                                                   for c, s in zip(candidates, states)]),
+            f"{encoder.kind.upper()}'s latent": np.stack([ideal.nearest_candidates(env, e[None], s)
+                                                        for e, s in zip(encoded, states)])}
+
+
+def belief_explorer(env, model, encoder, trials, trial: int = 0) -> W.Widget:
+    """A slider over the steps of one closed-loop trial of the decoder-only `model` (trials: its
+    tv.closed_loop Trials): the scene with the poses that share the imprint, and along the rod
+    what was believed up to that step: the perfect encoder's class, the perfect filter's set
+    (told the same actions), the model's tracker candidates and the `encoder` model's latent."""
+    check_count("trial", trial, minimum=0)
+    if "candidates" not in trials.trajectory or trial >= len(trials.errors):
+        raise ValueError(f"trials must be tv.closed_loop's Trials of the model, trial below {len(trials.errors)}; "
+                         f"got trial {trial}")
+    states = trials.trajectory["states"][trial]
+    beliefs = {label: sets[0] for label, sets in zip(
+        ("perfect encoder's class", "perfect filter's set"),
+        ideal.beliefs_along(env, states[None], trials.trajectory["actions"][trial:trial + 1]).values())}
+    guesses = placed_guesses(env, model, encoder, trials, trial)
+    t = W.IntSlider(0, min=0, max=len(states) - 1, description="step", continuous_update=False)
+    out = W.Output()
+
+    def draw():
+        fig, axes = plt.subplots(1, 2, figsize=(10, 4.2), width_ratios=(0.8, 1.6))
+        members = beliefs["perfect encoder's class"][t.value]
+        env.draw(states[t.value], ax=axes[0], others=members[np.isfinite(members[:, 0])])
+        viz.plot_beliefs_along(env, states, beliefs, guesses, upto=t.value, ax=axes[1],
+                               title="along the rod: y [mm] believed at each step")
+        fig.tight_layout()
+        return fig
+
+    t.observe(lambda _: redraw_into(out, draw), "value")
+    redraw_into(out, draw)
+    return W.VBox([t, out])
