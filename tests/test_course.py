@@ -12,9 +12,9 @@ from nbclient import NotebookClient
 from torch.distributions import MultivariateNormal, kl_divergence
 
 import tvad_mini as tv
-from tvad_mini import aliasing, course
+from tvad_mini import aliasing, course, ideal
 from tvad_mini.course import (ps01_aliasing, ps02_vad_loss, ps03_inference_by_search, ps04_lqr_mpc,
-                              ps05_latent_analysis, ps06_rod, ps07_cartpole)
+                              ps05_latent_analysis, ps06_rod, ps07_cartpole, ps08_aliasing_cost)
 from tvad_mini.__main__ import main
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -475,6 +475,57 @@ def test_ps07_survival_curve_rejects_an_off_by_one(capsys):
     assert passed(capsys) == 3
     with pytest.raises(course.CheckFailed, match="every trial is alive"):
         ps07_cartpole.check_survival_curve(lambda s, m: curve(s, m, strict=True))
+
+
+def perfect_encoder_action(env, state, goal, on="nearest"):
+    candidates = env.class_candidates(state[None])[0]
+    members = candidates[ideal.alike(env, state[None], candidates[None])[0]]
+    if on == "mean":
+        return goal - members.mean(axis=0)
+    if on == "truth":
+        return goal - state
+    return goal - members[np.argmin(env.pose_error(members, np.repeat(goal[None], len(members), axis=0)))]
+
+
+def test_ps08_perfect_encoder_rejects_the_truth_and_the_mean(capsys):
+    ps08_aliasing_cost.check_perfect_encoder_action(perfect_encoder_action)
+    assert "in all 7 test cases" in capsys.readouterr().out
+    with pytest.raises(course.CheckFailed, match="true state"):
+        ps08_aliasing_cost.check_perfect_encoder_action(lambda e, s, g: perfect_encoder_action(e, s, g, on="truth"))
+    with pytest.raises(course.CheckFailed, match="class's mean"):
+        ps08_aliasing_cost.check_perfect_encoder_action(lambda e, s, g: perfect_encoder_action(e, s, g, on="mean"))
+    with pytest.raises(course.CheckFailed, match="shape"):
+        ps08_aliasing_cost.check_perfect_encoder_action(lambda e, s, g: 0.0)
+
+
+def filter_update(env, candidates, members, action, new_state, forget=False, before=False):
+    moved = candidates.copy()
+    moved[members] = env.step(candidates[members], np.repeat(action[None], members.sum(), axis=0))
+    looked_at = candidates if before else moved
+    alike = ideal.alike(env, new_state[None], looked_at[None])[0]
+    return moved, alike if forget else members & alike
+
+
+def test_ps08_filter_update_rejects_forgetting_and_looking_before_moving(capsys):
+    ps08_aliasing_cost.check_filter_update(filter_update)
+    assert passed(capsys) == 4
+    with pytest.raises(course.CheckFailed, match="ruled out stays out"):
+        ps08_aliasing_cost.check_filter_update(lambda *a: filter_update(*a, forget=True))
+    with pytest.raises(course.CheckFailed, match="dropped|differs"):
+        ps08_aliasing_cost.check_filter_update(lambda *a: filter_update(*a, before=True))
+
+
+def test_ps08_costs_reject_the_oracle_as_the_models_baseline(capsys):
+    def costs(r, baseline="observation"):
+        return {"information": r["state"] - r["observation"], "model": r[baseline] - r["learned"],
+                "memory": r["history"] - r["observation"]}
+
+    ps08_aliasing_cost.check_aliasing_costs(costs)
+    assert passed(capsys) == 5
+    with pytest.raises(course.CheckFailed, match="index \\(1,\\)"):
+        ps08_aliasing_cost.check_aliasing_costs(lambda r: costs(r, baseline="state"))
+    with pytest.raises(course.CheckFailed, match="keys"):
+        ps08_aliasing_cost.check_aliasing_costs(lambda r: [0.1, 0.2, 0.3])
 
 
 def test_a_students_warning_is_printed_once_not_sent_to_stderr(capfd):

@@ -1,5 +1,5 @@
 """The course machinery: exercises generated from solutions (`exercises`), plain-words grading
-(`grading`), one grader module per problem set (`ps01_aliasing` ... `ps07_cartpole`), each named
+(`grading`), one grader module per problem set (`ps01_aliasing` ... `ps08_aliasing_cost`), each named
 like its notebook in solutions/, and an nbgrader course folder for instructors (`nbgrader_course`)."""
 from .exercises import RAISES, ROOT, generate_exercises, make_exercise, set_number, stale_exercises
 from .grading import CheckFailed, check_against_reference, describe_difference
