@@ -47,7 +47,8 @@ MISTAKES = {
         "pose_error(<ndarray of shape (8, 3)>, <ndarray of shape (8, 3)>, 20.0) is not right"),
     7: (3, "steps >= t", "steps > t", "survival_curve([0, 3, 3, 7], 8)[0] is 0.75"),
     8: (1, "return goal - members[np.argmin(errors)]", "return goal - members.mean(axis=0)",
-        "acts on [8.5, 4.0], which is not a member of the state's class: it is the class's mean"),
+        "perfect_encoder_action(state=[0.0, 0.0], goal=[10.0, 4.0]) acts on [8.5, 4.0], which is not a member of "
+        "the state's class: it is the class's mean"),
 }
 STUDENTS = ("solved", "as_handed_out", "one_wrong")
 
