@@ -208,7 +208,7 @@ def test_aliasing_cost_layout():
     text = aliasing_cost_tables(fake_aliasing_cost_results())
     assert "| world | state | observation, nearest |" in text
     assert "| moving block | 100% · 0.73 | 87% · 0.73 |" in text and "| cartpole | 100% · 0.73 | - |" in text
-    assert "| VAD (ours) | 30.00 [15.00, 60.00] | 10% | 30.00 · 31.00 [15.00, 60.00] | 10% | 40% |" in text
+    assert "| VAD (ours) | 30.00 [15.00, 60.00] | 10% | 30.00 · 31.00 [15.00, 60.00] | 10% | 40% (of all starts: 40%) |" in text
     assert "| perfect encoder | 100.0 [50.0, 200.0] | 0 / 0 / 20 | 2% |" in text
 
 

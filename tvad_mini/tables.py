@@ -317,7 +317,8 @@ def collar_table(rows: dict) -> str:
         plain, collar = rows["plain"][kind], rows["collar"][kind]
         lines.append(f"| {NAMES[kind]} | {spread(plain, 'error', two)} | {share(plain['median']['reached'])} | "
                      f"{spread(collar, 'error', two)} | {share(collar['median']['reached'])} | "
-                     f"{share(collar['median']['failed_two_sided'])} |")
+                     f"{share(collar['median']['failed_two_sided'])} (of all starts: "
+                     f"{share(collar['median']['two_sided_starts'])}) |")
     return "\n".join(lines)
 
 
