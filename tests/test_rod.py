@@ -6,7 +6,7 @@ import matplotlib.pyplot as plt
 
 import tvad_mini as tv
 from tvad_mini.aliasing import axis_aliasing, matching, scan_line
-from tvad_mini.envs.rod import SENSORS
+from tvad_mini.envs.rod import SENSORS, collar_of
 
 SENSOR_NAMES = list(SENSORS)
 
@@ -113,8 +113,8 @@ def test_aliasing_lies_along_the_axis(rod):
 
 def test_pymunk_scene():
     env = tv.make_env("rod", sensor="gelslim", rod_diameter_mm=15.0)
-    space, gripper, rod_shape, collar = env.scene([1.0, 2.0, 0.5])
-    assert collar is None
+    space, gripper, rod_shape = env.scene([1.0, 2.0, 0.5])
+    assert collar_of(space) is None
     assert isinstance(rod_shape, pymunk.Segment) and rod_shape.body.body_type == pymunk.Body.STATIC
     assert rod_shape.radius == 7.5 and tuple(rod_shape.a) == (0, -52.5) and tuple(rod_shape.b) == (0, 52.5)
     assert gripper.body_type == pymunk.Body.KINEMATIC and len(gripper.shapes) == 2
@@ -180,7 +180,8 @@ def test_collar_renderer_agrees_with_pymunk(collar):
 
 
 def test_collar_is_in_the_scene_and_the_drawing(collar):
-    space, _, rod_shape, shape = collar.scene([0.0, 0.0, 0.0])
+    space, _, rod_shape = collar.scene([0.0, 0.0, 0.0])
+    shape = collar_of(space)
     assert isinstance(shape, pymunk.Poly) and shape in space.shapes and len(shape.get_vertices()) == 8
     assert max(v.x for v in shape.get_vertices()) == pytest.approx(12.0)
     ax = collar.draw([0.0, 10.0, 0.0])

@@ -256,10 +256,10 @@ class RodGrasp(Env):
         outline = self.handle.collar_outline(self.radius)
         return rod, pymunk.Poly(body, outline) if outline else None
 
-    def scene(self, state) -> tuple[pymunk.Space, pymunk.Body, pymunk.Segment, pymunk.Poly | None]:
-        """A pymunk Space with the rod (a static capsule in the rod frame, and its collar) and
-        the gripper (a kinematic body at the pad centre carrying the two pads, which do not
-        collide) at `state` (3,). Returns (space, gripper, rod, collar or None)."""
+    def scene(self, state) -> tuple[pymunk.Space, pymunk.Body, pymunk.Segment]:
+        """A pymunk Space with the rod (a static capsule in the rod frame, and its collar, a static
+        polygon) and the gripper (a kinematic body at the pad centre carrying the two pads, which
+        do not collide) at `state` (3,). Returns (space, gripper, rod)."""
         x, y, theta = self.check_states(np.reshape(as_array(state, "state", (3,)), (1, 3)))[0]
         space = pymunk.Space()
         rod, collar = self.rod_shapes(space.static_body)
@@ -273,11 +273,11 @@ class RodGrasp(Env):
             pad.color = (70, 130, 180, 110)          # translucent, for DrawOptions
         space.add(rod, gripper, *pads)
         space.reindex_shapes_for_body(gripper)
-        return space, gripper, rod, collar
+        return space, gripper, rod
 
     def pad_outline(self, state) -> np.ndarray:
         """The corners of the pad at `state` (3,) in the rod frame, (4, 2) mm."""
-        gripper = self.scene(state)[1]
+        _, gripper, _ = self.scene(state)
         return np.array([gripper.local_to_world(v) for v in next(iter(gripper.shapes)).get_vertices()])
 
     def draw(self, state, ax=None, title: str | None = None, path=None, others=()):
@@ -289,7 +289,7 @@ class RodGrasp(Env):
         import matplotlib.pyplot as plt
         from matplotlib.patches import Polygon
         ax = plt.subplots(figsize=(3.2, 3.2))[1] if ax is None else ax
-        space, gripper = self.scene(state)[:2]
+        space, gripper, _ = self.scene(state)
         draw_space(space, ax)
         others = np.asarray(others, dtype=float).reshape(-1, 3)
         if len(others):
@@ -314,7 +314,8 @@ class RodGrasp(Env):
         out = np.empty((len(states), self.sensor.rows, self.sensor.cols))
         if len(states) == 0:
             return out
-        space, gripper, rod, collar = self.scene(states[0])
+        space, gripper, rod = self.scene(states[0])
+        collar = collar_of(space)
         for k, (x, y, theta) in enumerate(states):
             gripper.position, gripper.angle = (x, y), theta
             space.reindex_shapes_for_body(gripper)
@@ -328,6 +329,11 @@ class RodGrasp(Env):
                     radius = -hit.point.x if hit is not None else self.radius
                 out[k, i, j] = self.depth(np.array(r * r), np.array(radius))
         return out
+
+
+def collar_of(space: pymunk.Space) -> pymunk.Poly | None:
+    """The collar in a rod scene: its static polygon, or None on a plain rod."""
+    return next((shape for shape in space.static_body.shapes if isinstance(shape, pymunk.Poly)), None)
 
 
 def draw_space(space: pymunk.Space, ax) -> None:
