@@ -394,7 +394,7 @@ def test_ps06_capsule_penetration_rejects_an_endless_rod(capsys):
     assert passed(capsys) == 3
     with pytest.raises(course.CheckFailed, match="capsule_penetration.*round"):       # an infinite cylinder
         ps06_rod.check_capsule_penetration(lambda *a: capsule_penetration(*a, round_ends=False))
-    with pytest.raises(course.CheckFailed, match="entries differ"):                  # forgot R - depth
+    with pytest.raises(course.CheckFailed, match=r"points differ; the first is the point \[-?\d"):  # forgot R - depth
         ps06_rod.check_capsule_penetration(lambda p, r, h, d: capsule_penetration(p, r, h, r))
 
 

@@ -10,34 +10,41 @@ import numpy as np
 
 from ..aliasing import axis_aliasing
 from ..envs import make_env
-from .grading import CheckFailed, check_against_reference, describe_difference
+from .grading import CheckFailed, check_against_reference
 
 
 def check_capsule_penetration(capsule_penetration, seed: int = 0) -> None:
     """capsule_penetration(points (n, 2), radius, half_length, depth) -> (n,) mm must match the
-    rod world's pymunk reference renderer: points are rod-frame positions, the capsule's axis
-    segment runs from (0, -(half_length - radius)) to (0, half_length - radius)."""
+    rod world's pymunk reference renderer at the pad's pixels: points are rod-frame positions, the
+    capsule's axis segment runs from (0, -(half_length - radius)) to (0, half_length - radius).
+    A wrong answer is reported with the student's own arguments and the first point that differs."""
     rng = np.random.default_rng(seed)
     cases = []
     for sensor, diameter in (("bubbles", 20.0), ("gelslim", 15.0), ("bubbles", 30.0)):
         env = make_env("rod", sensor=sensor, rod_diameter_mm=diameter)
         states = np.concatenate([env.sample_states(3, rng), [[0.0, 50.0, 0.0]]])   # the last one sees the tip
-        cases.append((states, env))
-
-    def student(states, env):
         qx, qy = env.pad_points(states)
         points = np.stack([qx.ravel(), qy.ravel()], axis=1)
-        return np.asarray(capsule_penetration(points, env.radius, 60.0, env.sensor.depth)).reshape(qx.shape)
-
-    def reference(states, env):
-        return env.reference_penetration(states)
-
-    check_against_reference(
-        student, reference, cases, "capsule_penetration",
-        hint="r is the distance to the nearest point of the axis segment (clip the y coordinate to "
-             "[-(L/2 - R), L/2 - R] first: the ends are round), and the pad is pressed in by "
-             "max(0, sqrt(R^2 - r^2) - (R - depth)) where r < R.",
-        difference=lambda got, want: describe_difference(got, want, atol=1e-9, rtol=0))
+        cases.append((points, env.radius, env.handle.length / 2, env.sensor.depth, env.reference_penetration(states).ravel()))
+    hint = ("r is the distance to the nearest point of the axis segment (clip the y coordinate to "
+            "[-(half_length - R), half_length - R] first: the ends are round), and the pad is pressed in by "
+            "max(0, sqrt(R^2 - r^2) - (R - depth)) where r < R.")
+    for points, radius, half_length, depth, want in cases:
+        call = (f"capsule_penetration(points of shape {points.shape}, radius={radius:g}, half_length={half_length:g}, "
+                f"depth={depth:g})")
+        try:
+            got = np.asarray(capsule_penetration(points.copy(), radius, half_length, depth), dtype=np.float64)
+        except (TypeError, ValueError) as err:
+            raise CheckFailed(f"{call} must return numbers, one per point ({err}).") from None
+        if got.shape != want.shape:
+            raise CheckFailed(f"{call} has shape {got.shape}, expected {want.shape}: one penetration per point.")
+        wrong = ~np.isclose(got, want, atol=1e-9, rtol=0)
+        if wrong.any():
+            i = int(np.flatnonzero(wrong)[0])
+            raise CheckFailed(f"{call} is not right: {wrong.sum()} of {len(want)} points differ; the first is the point "
+                              f"{points[i].round(3).tolist()} mm (rod frame), where you gave {got[i]:.6g} mm and the "
+                              f"pymunk reference {want[i]:.6g} mm. Hint: {hint}")
+    print(f"Correct: capsule_penetration agrees with the reference on {len(cases)} test inputs.")
 
 
 def check_pose_error(pose_error, seed: int = 0) -> None:

@@ -51,13 +51,21 @@ def check_friction_grasp(make_grasp, seed: int = 0) -> None:
             trial.perturb()
         return trial.pose
 
+    def pose_in_hand(got, want):
+        """How the pole's pose in the hand (x mm, y mm, theta rad) after the moves differs."""
+        if describe_difference(got, want, atol=0.05, rtol=0) is None:
+            return None
+        labelled = lambda pose: "(x {:.2f} mm, y {:.2f} mm, theta {:.3f} rad)".format(*np.asarray(pose, dtype=float))
+        return (f"after three cart moves your grasp leaves the pole at the pose {labelled(got)} in the hand, "
+                f"the library's grasp at {labelled(want)}")
+
     cases = [(trial_seed,) for trial_seed in range(seed, seed + 3)]
     check_against_reference(
         lambda s: after_moves(s, True), lambda s: after_moves(s, False), cases, "make_grasp",
         hint="a PivotJoint at the pad centre with max_force = mu 2N = 5 N and a GearJoint with max_force "
              "75 N mm, in the scene's units (1 N = 1000 kg mm/s^2), both with max_bias = 0 so that what has "
              "slipped is never pulled back.",
-        difference=lambda got, want: describe_difference(got, want, atol=0.05, rtol=0))
+        difference=pose_in_hand)
 
 
 def check_survival_curve(survival_curve, seed: int = 0) -> None:
