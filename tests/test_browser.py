@@ -74,14 +74,35 @@ def unavailable(reason: str):
 
 # --- the models ---------------------------------------------------------------------------
 
+# a lesson's `pretrained("name", ...)` or `pretrained(f"rod_{sensor}", ...)`: the recipe names it loads
+PRETRAINED_CALL = re.compile(r"""pretrained\((f?)["']([^"']+)["']""")
+
+
+def lesson_recipes(names) -> list[str]:
+    """The recipes among `names` that some lesson loads; a lesson's f-string field (`{sensor}`)
+    stands for one lower-case word."""
+    patterns = []
+    for lesson in LESSONS:
+        for cell in nbformat.read(lesson, as_version=4).cells:
+            for fstring, name in PRETRAINED_CALL.findall(cell.source if cell.cell_type == "code" else ""):
+                patterns.append(re.sub(r"\\\{[^}]*\\\}", "[a-z]+", re.escape(name)) if fstring else re.escape(name))
+    return [name for name in names if any(re.fullmatch(pattern, name) for pattern in patterns)]
+
+
+def test_lesson_recipes_are_what_the_lessons_load():
+    from tvad_mini.recipes import RECIPES
+    assert lesson_recipes(RECIPES) == ["moving_block", "moving_block_walls", "moving_block_full", "rod_bubbles",
+                                       "rod_gelslim", "rod_collar_bubbles"]
+
+
 @pytest.fixture(scope="module")
 def cached_models():
-    """Train the recipes' models (seed 0, what the lessons load) that $TVAD_CACHE lacks, so the
+    """Train the models the lessons load (their recipes, seed 0) that $TVAD_CACHE lacks, so the
     lessons only load them; with a fresh cache (the CI) this trains them once for the whole run."""
     from tvad_mini.recipes import RECIPES, cache_path, pretrained
     start, trained = time.perf_counter(), []
-    for task, recipe in RECIPES.items():
-        for kind in recipe["models"]:
+    for task in lesson_recipes(RECIPES):
+        for kind in RECIPES[task]["models"]:
             if not cache_path(task, kind).exists():
                 pretrained(task, kind)
                 trained.append(f"{task}/{kind}")

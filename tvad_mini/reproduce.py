@@ -326,7 +326,7 @@ BOUND_WORLDS = {
        for sensor in SENSORS},
 }
 BOUND_TRIALS = {"moving_block": {"n_trials": 100}, "rod": {"n_trials": 100}, "cartpole": {"n_trials": 20, "max_steps": 200}}
-BOUND_TRIALS_QUICK = {"moving_block": {"n_trials": 25}, "rod": {"n_trials": 25}, "cartpole": {"n_trials": 5, "max_steps": 50}}
+BOUND_TRIALS_QUICK = {"moving_block": {"n_trials": 25}, "rod": {"n_trials": 25}, "cartpole": {"n_trials": 3, "max_steps": 30}}
 COLLAR_SEEDS = (0, 1, 2)                    # the training seeds of the collar tables (--quick: one)
 HANDLES = ("plain", "collar")
 
