@@ -83,7 +83,7 @@ def test_rod_recipes_and_training_seeds(monkeypatch, tmp_path):
     assert train_data.obs.shape[2:] == (2, 20, 20) and recipe_data("rod_bubbles")[0].obs.shape[2:] == (2, 25, 20)
     # 500 trajectories of 10 regrasps on the 20 mm rod that never hit the box
     np.testing.assert_allclose(train_data.states[:, 1:], train_data.states[:, :-1] + train_data.actions, atol=1e-12)
-    assert recipe("rod_bubbles", "vad")["world"]["settings"] == {"sensor": "bubbles", "rod_diameter_mm": 20.0}
+    assert recipe("rod_bubbles", "vad")["world"]["settings"] == {"sensor": "bubbles", "rod_diameter_mm": 20.0, "handle": "plain"}
     # each training seed has its own cached file; the moving block's seed-0 key is unchanged by the argument
     paths = {cache_path("rod_bubbles", "vad", seed) for seed in (0, 1, 2)}
     assert len(paths) == 3 and cache_path("moving_block", "vad") == cache_path("moving_block", "vad", 0)
