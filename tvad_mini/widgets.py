@@ -270,10 +270,9 @@ def placed_guesses(env, model, encoder, trials, trial: int) -> dict:
         candidates = model.decode(torch.as_tensor(candidates.reshape(-1, candidates.shape[-1]))).numpy()
         candidates = candidates.reshape(len(states), -1, *candidates.shape[1:])                       # (T+1, K, *obs)
         encoded = encoder.decode(encoder.embed(torch.as_tensor(obs))).numpy()                        # (T+1, *obs)
-    return {f"{model.kind.upper()} tracker's candidates": np.stack([ideal.nearest_candidates(env, c, s)
-                                                                   for c, s in zip(candidates, states)]),
-            f"{encoder.kind.upper()}'s latent": np.stack([ideal.nearest_candidates(env, e[None], s)
-                                                        for e, s in zip(encoded, states)])}
+    placed = np.stack([ideal.nearest_candidates(env, np.concatenate([c, e[None]]), s)     # one reference per step
+                       for c, e, s in zip(candidates, encoded, states)])                     # (T+1, K + 1, ds)
+    return {f"{model.kind.upper()} tracker's candidates": placed[:, :-1], f"{encoder.kind.upper()}'s latent": placed[:, -1:]}
 
 
 def belief_explorer(env, model, encoder, trials, trial: int = 0) -> W.Widget:
