@@ -5,56 +5,62 @@ import numpy as np
 import pytest
 
 from tvad_mini.__main__ import main
+from tvad_mini.protocols.moving_block import table1_tables
 from tvad_mini.reproduce import run
-from tvad_mini.tables import table1
+from tvad_mini.protocols.cartpole import ENDINGS
+from tvad_mini.results import Measured, by_method, contrasts
 
 
-def fake_stats(row: dict, mean_shift: float = 0.0) -> dict:
-    """over_seeds' statistics of a row: median the row, mean shifted, interval half to twice."""
-    return {"median": row, "mean": {k: v + mean_shift for k, v in row.items()}, "min": row, "max": row,
-            "low": {k: v / 2 for k, v in row.items()}, "high": {k: 2 * v for k, v in row.items()}}
+def measured(rows: dict) -> Measured:
+    """A Measured of {seed: {metric: values}}."""
+    return Measured.of(rows)
 
 
-def fake_results():
-    row = {"lqr_mean": 0.5, "lqr_std": 1.0, "lqr_success": 0.9, "mpc_mean": 0.4, "mpc_std": 0.8, "mpc_success": 0.95,
-           "reconstruction": 1e-3, "pred_1": 2e-3, "pred_5": 3e-3, "pred_10": 4e-3, "history_1": 1e-3,
-           "history_5": 2.5e-3, "history_10": 3.5e-3, "unaliased_exact": 0.987, "full_lqr_mean": 0.0,
-           "full_lqr_std": 0.0, "full_lqr_success": 1.0, "full_pred_1": 1.5e-3}
-    gap = {"difference": -1.5, "low": -2.0, "high": -1.0, "clear": True}
-    return {"rows": {"ae": fake_stats(row, 0.25), "vad": fake_stats(row)}, "control": {"steps": 10}, "n_trials": 100,
-            "encoder_floor": 9e-3, "seeds": [0, 1, 2, 3, 4],
-            "differences": {"lqr_mean": {"ae": gap}, "mpc_mean": {"ae": {**gap, "high": 0.5, "clear": False}}}}
+def fake_table1_results():
+    def row(errors):
+        return {"lqr": errors, "mpc": errors / 2, "reconstruction": 1e-3, ("prediction", 1): 2e-3,
+                ("prediction", 5): 3e-3, ("prediction", 10): 4e-3, ("history", 1): 1e-3, ("history", 5): 2.5e-3,
+                ("history", 10): 3.5e-3, "unaliased_exact": 0.987, "full_lqr": np.zeros(4), "full_prediction_1": 1.5e-3}
+    methods = {"ae": measured({0: row(np.array([0.0, 1.0, 2.0, 3.0]))}), "vad": measured({0: row(np.zeros(4))})}
+    return {"methods": methods, "control": {"steps": 10}, "n_trials": 4, "encoder_floor": 9e-3, "seeds": [0],
+            "differences": contrasts(methods, ("lqr", "mpc"))}
 
 
 def test_table1_layout():
-    table = table1(fake_results()).splitlines()
-    assert "over the training seeds [0, 1, 2, 3, 4]: median · mean [bootstrap 95% interval" in table[0]
+    table = table1_tables(fake_table1_results()).splitlines()
+    assert "over the training seeds [0]: median · mean [bootstrap 95% interval" in table[0]
     assert table[2].startswith("| Method | LQR Pose Error Mean | LQR Std | Reconstruction Error | Prediction Error 1 step")
-    # ours (median · mean [interval]), then the paper's Table 1 in brackets
-    assert table[4].startswith("| AE | 0.50 · 0.75 [0.25, 1.00] (2.13) | 1.00 · 1.25 [0.50, 2.00] (4.36) |")
-    assert table[5].startswith("| VAD (ours) | 0.50 [0.25, 1.00] (0.53) |")      # median = mean: one number
-    assert "| VAD (ours) | 1.00e-3 | 2.50e-3 | 3.50e-3 | 98.7% | 90% | 0.40 | 0.80 | 95% |" in table
-    assert "| VAD (ours) | 0.50 | 90% | 0.00 | 100% | 1.50e-3 |" in table
-    assert "| LQR | -1.50 [-2.00, -1.00]: clear |" in table
-    assert "| MPC | -1.50 [-2.00, 0.50]: within the noise |" in table
+    # one seed: the mean of its trials [bootstrap interval], then the paper's Table 1 in brackets; the std one number
+    assert table[4].startswith("| AE | 1.50 [") and "(2.13) | 1.12 (4.36) | 1.00e-03 (2.21e-03) | 2.00e-3 (21.19e-3) |" in table[4]
+    assert table[5].startswith("| VAD (ours) | 0.00 (0.53) | 0.00 (2.37) |")      # no spread: the value alone
+    assert "| VAD (ours) | 1.00e-3 | 2.50e-3 | 3.50e-3 | 98.7% | 100% | 0.00 | 0.00 | 100% |" in table
+    assert "| AE | 1.00e-3 | 2.50e-3 | 3.50e-3 | 98.7% | 25% | 0.75 | 0.56 | 25% |" in table
+    assert "| VAD (ours) | 0.00 | 100% | 0.00 | 100% | 1.50e-3 |" in table
+    assert any(line.startswith("| LQR | -1.50 [") for line in table)
 
 
-def test_over_seeds_bootstraps_seeds_and_trials():
-    from tvad_mini.reproduce import contrasts, over_seeds
+def test_measured_bootstraps_seeds_and_trials():
     rng = np.random.default_rng(0)
-    runs = {seed: {"error": 0.0, "scalar": float(seed), "_trials": {"error": rng.normal(seed, 1.0, 50)}}
-            for seed in range(5)}
-    stats = over_seeds(runs)
-    assert stats["median"]["scalar"] == 2.0 and stats["mean"]["scalar"] == 2.0
-    assert stats["min"]["scalar"] == 0.0 and stats["max"]["scalar"] == 4.0
-    assert stats["low"]["error"] < stats["mean"]["error"] < stats["high"]["error"]
-    assert abs(stats["mean"]["error"] - np.mean([run["_trials"]["error"].mean() for run in runs.values()])) < 1e-12
+    runs = measured({seed: {"error": rng.normal(seed, 1.0, 50), "scalar": float(seed)} for seed in range(5)})
+    scalar, error = runs.summary("scalar"), runs.summary("error")
+    assert scalar.median == 2.0 and scalar.mean == 2.0 and scalar.min == 0.0 and scalar.max == 4.0
+    assert error.low < error.mean < error.high
+    assert abs(error.mean - runs.values("error").mean()) < 1e-12
+    assert runs.values("error", np.std).shape == (5, 1)
     # seeds that disagree widen the interval far beyond what the trials alone would give
-    assert stats["high"]["error"] - stats["low"]["error"] > 1.0
-    far = {seed: {"error": 0.0, "_trials": {"error": run["_trials"]["error"] + 10}} for seed, run in runs.items()}
+    assert error.high - error.low > 1.0
+    far = measured({seed: {"error": row["error"] + 10} for seed, row in runs.by_seed.items()})
     gaps = contrasts({"vad": runs, "ae": far, "ad": runs}, ("error",))["error"]
     assert gaps["ae"]["clear"] and gaps["ae"]["high"] < 0 and not gaps["ad"]["clear"]
-    assert over_seeds(runs) == stats            # seeded: the same numbers every time
+    assert runs.summary("error") == error            # seeded: the same numbers every time
+    assert np.isnan(measured({0: {"x": float("nan")}}).summary("x").median)
+
+
+def test_by_method_groups_rows_in_order():
+    keys = [("bubbles", "vad", 0), ("bubbles", "ae", 0), ("gelslim", "vad", 0), ("bubbles", "vad", 1)]
+    grouped = by_method(keys, [{"e": [1.0]}, {"e": [2.0]}, {"e": [3.0]}, {"e": [4.0]}])
+    assert list(grouped) == ["bubbles", "gelslim"] and list(grouped["bubbles"]) == ["vad", "ae"]
+    assert grouped["bubbles"]["vad"].seeds == [0, 1] and grouped["bubbles"]["vad"].values("e").tolist() == [[1.0], [4.0]]
 
 
 def test_jobs_only_where_a_task_runs_models_in_parallel():
@@ -89,12 +95,12 @@ def test_quick_run_writes_table_json_and_figures(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "| VAD (ours) |" in printed and "MPC Pose Error Mean" in printed and "full window" in printed
     numbers = json.loads((tmp_path / "table1.json").read_text())
-    assert numbers["quick"] is True and set(numbers["rows"]) == {"ae", "e2c", "ad", "vad"} and numbers["seeds"] == [0]
-    for stats in numbers["rows"].values():
-        row = stats["median"]
-        assert 0 <= row["lqr_success"] <= 1 and row["lqr_mean"] >= 0 and row["pred_10"] > 0
-        assert stats["low"]["lqr_mean"] <= row["lqr_mean"] <= stats["high"]["lqr_mean"]
-    assert set(numbers["differences"]["lqr_mean"]) == {"ae", "e2c", "ad"}
+    assert numbers["quick"] is True and set(numbers["methods"]) == {"ae", "e2c", "ad", "vad"} and numbers["seeds"] == [0]
+    for method in numbers["methods"].values():
+        errors, stats = method["per_seed"]["0"]["lqr"], method["summary"]["lqr"]
+        assert len(errors) == 30 and min(errors) >= 0 and method["per_seed"]["0"]["prediction 10"][0] > 0
+        assert stats["median"] == stats["mean"] == pytest.approx(np.mean(errors)) and stats["low"] <= stats["mean"] <= stats["high"]
+    assert set(numbers["differences"]["lqr"]) == {"ae", "e2c", "ad"} and "_figures" not in numbers
     for name in ("moving_block_latents.png", "moving_block_control.png"):
         assert (tmp_path / name).stat().st_size > 1000
 
@@ -111,31 +117,33 @@ def test_quick_latent_analysis(tmp_path, capsys):
     assert (tmp_path / "latent_inference.png").stat().st_size > 1000
 
 
-def test_public_drops_private_keys():
-    from tvad_mini.reproduce import public
-    import numpy as np
+def test_public_writes_typed_results_as_json():
+    from tvad_mini.results import public
     assert public({"a": 1, "_b": 2, "c": {"_d": 3, "e": [np.float64(1.5)]}}) == {"a": 1, "c": {"e": [1.5]}}
+    written = public({"vad": Measured.of({0: {("pose", 20.0): np.array([1.0, 3.0]), "angle": 0.5}})})
+    assert written["vad"]["per_seed"] == {"0": {"pose 20": [1.0, 3.0], "angle": [0.5]}}
+    assert written["vad"]["summary"]["pose 20"]["mean"] == 2.0
+    json.dumps(written)
 
 
 def fake_rod_results():
-    stats = {}
-    for d in (20, 15, 30):
-        for metric, value in (("pose", 4.0), ("imprint", 2e-4)):
-            stats[f"{metric}_{d}_mean"], stats[f"{metric}_{d}_std"] = value, value / 2
-    stats.update({"reconstruction": 1e-3, "pred_1": 2e-3, "pred_5": 3e-3, "pred_10": 4e-3})
-    row = fake_stats(stats)
-    return {"rows": {"bubbles": {"ae": row, "vad": row}}, "seeds": [0, 1, 2], "diameters": [20.0, 15.0, 30.0],
-            "control": {"steps": 20, "n_trials": 50}}
+    def row(seed):
+        return {"reconstruction": 1e-3, ("prediction", 1): 2e-3, ("prediction", 5): 3e-3, ("prediction", 10): 4e-3,
+                **{(metric, d): np.array([value, 3 * value]) * (1 + seed) for d in (20.0, 15.0, 30.0)
+                   for metric, value in (("pose", 2.0), ("imprint", 1e-4))}}
+    methods = {"ae": measured({0: row(0)}), "vad": measured({0: row(0), 1: row(1)})}
+    return {"methods": {"bubbles": methods}, "seeds": [0, 1], "diameters": [20.0, 15.0, 30.0],
+            "control": {"steps": 20, "n_trials": 2}}
 
 
 def test_rod_tables_layout():
-    from tvad_mini.tables import rod_tables
-    text = rod_tables(fake_rod_results())
+    from tvad_mini.protocols.rod import table2_tables
+    text = table2_tables(fake_rod_results())
     assert "## Table 2, bubbles: final pose error [mm]" in text and "## Table 6, bubbles" in text
     # ours over the seeds (paper), the median std (paper), then the range of the means over the seeds
-    assert "| VAD (ours) | 4.00 [2.00, 8.00] (5.23) | 2.00 (4.06) | 4.00 to 4.00 | 4.00 [2.00, 8.00] (10.91) |" in text
-    assert "| AE | 2.000e-04 [1.000e-04, 4.000e-04] (8.6062) |" in text
-    assert "over the training seeds [0, 1, 2]" in text
+    assert "| VAD (ours) | 6.00 [" in text and "(5.23) | 3.00 (4.06) | 4.00 to 8.00 |" in text
+    assert "| AE | 2.000e-04 [" in text and "(8.6062) | 1.000e-04 (4.3312) | 2.000e-04 to 2.000e-04 |" in text
+    assert "over the training seeds [0, 1]" in text and "| AE | 1.000e-03 | 2.000e-03 |" in text
 
 
 def test_quick_rod_run(tmp_path, capsys):
@@ -145,35 +153,36 @@ def test_quick_rod_run(tmp_path, capsys):
     for heading in ("Table 2, bubbles", "Table 6, gelslim", "Prediction errors, gelslim"):
         assert heading in printed
     numbers = json.loads((tmp_path / "rod.json").read_text())
-    assert numbers["seeds"] == [0] and set(numbers["rows"]) == {"bubbles", "gelslim"}
+    assert numbers["seeds"] == [0] and set(numbers["methods"]) == {"bubbles", "gelslim"}
     for sensor in ("bubbles", "gelslim"):
-        for kind, stats in numbers["rows"][sensor].items():
-            run = numbers["per_seed"][sensor][kind]["0"]
-            assert stats["median"] == run == stats["mean"] == stats["min"] == stats["max"]   # one seed: its own numbers
-            assert stats["low"]["pose_20_mean"] <= run["pose_20_mean"] <= stats["high"]["pose_20_mean"]
-            assert all(run[f"pose_{d}_mean"] >= 0 for d in (20, 15, 30)) and run["pred_10"] > 0
+        for kind, method in numbers["methods"][sensor].items():
+            run, stats = method["per_seed"]["0"], method["summary"]["pose 20"]
+            assert len(run["pose 20"]) == 50 and stats["median"] == stats["mean"] == pytest.approx(np.mean(run["pose 20"]))
+            assert stats["low"] <= stats["mean"] <= stats["high"]
+            assert all(min(run[f"pose {d}"]) >= 0 for d in (20, 15, 30)) and run["prediction 10"][0] > 0
 
 
 def fake_cartpole_results(seeds=(0, 1, 2)):
-    row = {"steps_mean": 150.0, "steps_std": 20.0, "angle": 0.05, "slip": 3, "drop": 0, "cap": 17}
-    stats = {**fake_stats(row), "min": {**row, "steps_mean": 100.0}, "max": {**row, "steps_mean": 200.0}}
-    return {"rows": {"gelslim": {"vad": stats, "none": stats}}, "seeds": list(seeds), "noise": (2.0, 5.0, 0.1),
-            "protocol": {"n_trials": 20, "max_steps": 200, "seed": 0},
-            "differences": {"gelslim": {"steps_mean": {"none": {"difference": 120.0, "low": 100.0, "high": 140.0,
-                                                                "clear": True}}}}}
+    def row(steps):
+        ended = np.array(["slip"] + ["cap"] * (len(steps) - 1))
+        return {"steps": np.array(steps, float), "angle": 0.05, **{("ended", why): ended == why for why in ENDINGS}}
+    runs = [[100.0, 100.0], [150.0, 150.0], [200.0, 100.0]][:len(seeds)]
+    methods = {"vad": measured({seed: row(steps) for seed, steps in zip(seeds, runs)}), "none": measured({None: row([5, 5])})}
+    return {"methods": {"gelslim": methods}, "seeds": list(seeds), "noise": (2.0, 5.0, 0.1),
+            "protocol": {"n_trials": 2, "max_steps": 200, "seed": 0},
+            "differences": {"gelslim": contrasts(methods, ("steps",))}}
 
 
 def test_table3_layout():
-    from tvad_mini.tables import table3
-    text = table3(fake_cartpole_results())
+    from tvad_mini.protocols.cartpole import table3_tables
+    text = table3_tables(fake_cartpole_results())
     assert "## Table 3, gelslim" in text and "at most 200 steps" in text
     # ours over the seeds, the paper's in brackets, the range over the seeds, how the trials ended
-    assert ("| VAD (ours) | 150.00 [75.00, 300.00] (73.06) | 20.00 (23.25) | 0.0500 [0.0250, 0.1000] (0.09267) "
-            "| 100.00 to 200.00 | 3 / 0 / 17 |") in text
-    assert "| no correction | 150.00 [75.00, 300.00] | 20.00 | 0.0500 [0.0250, 0.1000] | 100.00 to 200.00 | 3 / 0 / 17 |" in text
-    assert "| steps survived | 120.0 [100.0, 140.0]: clear |" in text
-    single = table3(fake_cartpole_results(seeds=(0,)))
-    assert "| VAD (ours) | 150.00 [75.00, 300.00] (73.06) | 20.00 (23.25) | 0.0500 [0.0250, 0.1000] (0.09267) | 3 / 0 / 17 |" in single
+    assert "| VAD (ours) | 150.00 · 133.33 [" in text and "(73.06) | 0.00 (23.25) | 0.0500 (0.09267) | 100.00 to 150.00 | 1 / 0 / 1 |" in text
+    assert "| no correction | 5.00 | 0.00 | 0.0500 | 5.00 to 5.00 | 1 / 0 / 1 |" in text
+    assert "| steps survived | 128.3 [" in text
+    single = table3_tables(fake_cartpole_results(seeds=(0,)))
+    assert "| VAD (ours) | 100.00 (73.06) | 0.00 (23.25) | 0.0500 (0.09267) | 1 / 0 / 1 |" in single
 
 
 def test_quick_cartpole_run(tmp_path, capsys):
@@ -184,32 +193,37 @@ def test_quick_cartpole_run(tmp_path, capsys):
     numbers = json.loads((tmp_path / "t3.json").read_text())
     assert numbers["seeds"] == [0] and numbers["protocol"]["max_steps"] == 50
     for sensor in ("bubbles", "gelslim"):
-        rows = numbers["rows"][sensor]
-        assert set(rows) == {"ae", "e2c", "ad", "vad", "oracle", "none", "noisy oracle"}
-        assert rows["oracle"]["median"]["steps_mean"] == 50 and rows["oracle"]["median"]["cap"] == 5
-        for stats in rows.values():
-            row = stats["median"]
-            assert 0 <= row["steps_mean"] <= 50 and row["slip"] + row["drop"] + row["cap"] == 5
+        methods = numbers["methods"][sensor]
+        assert set(methods) == {"ae", "e2c", "ad", "vad", "oracle", "none", "noisy oracle"}
+        assert methods["oracle"]["per_seed"]["None"]["steps"] == [50] * 5
+        for method in methods.values():
+            (run,) = method["per_seed"].values()
+            assert all(0 <= steps <= 50 for steps in run["steps"])
+            assert np.sum([run[f"ended {why}"] for why in ENDINGS], axis=0).tolist() == [1] * 5
 
 
 def fake_aliasing_cost_results():
     bound = {"reached": 0.87, "error": 0.73, "steps": 10.0}
-    row = {"error": 30.0, "reached": 0.1, "failed_two_sided": 0.4, "two_sided_starts": 0.4}
-    pole = {"steps_mean": 100.0, "steps_std": 0.0, "angle": 0.01, "slip": 0, "drop": 0, "cap": 20, "aliased_seen": 0.02}
-    return {"seeds": [0, 1, 2], "tolerance_mm": 5.0, "protocol": {"n_trials": 20, "max_steps": 200},
+
+    def rod_row(shift):
+        return {"error": np.array([10.0, 50.0]) + shift, "reached": np.array([True, False]), "failed_two_sided": 0.4,
+                "two_sided_starts": np.array([True, False])}
+    pole = {"steps": np.array([100.0, 100.0]), "angle": 0.01, ("ended", "slip"): np.zeros(2), ("ended", "drop"): np.zeros(2),
+            ("ended", "cap"): np.ones(2), "aliased_seen": 0.02}
+    return {"seeds": [0], "tolerance_mm": 5.0, "protocol": {"n_trials": 2, "max_steps": 200},
             "bounds": {"moving block": {"state": {**bound, "reached": 1.0}, "observation, nearest": bound},
                        "cartpole": {"state": {**bound, "reached": 1.0}}},
-            "rod": {"bubbles": {"plain": {"vad": fake_stats(row)}, "collar": {"vad": fake_stats(row, 1.0)}}},
-            "rows": {"bubbles": {"vad": fake_stats(pole), "perfect encoder": fake_stats(pole)}}}
+            "rod": {"bubbles": {"plain": {"vad": measured({0: rod_row(0)})}, "collar": {"vad": measured({0: rod_row(1)})}}},
+            "cartpole": {"bubbles": {"vad": measured({0: pole}), "perfect encoder": measured({None: pole})}}}
 
 
 def test_aliasing_cost_layout():
-    from tvad_mini.tables import aliasing_cost_tables
+    from tvad_mini.protocols.aliasing_cost import aliasing_cost_tables
     text = aliasing_cost_tables(fake_aliasing_cost_results())
     assert "| world | state | observation, nearest |" in text
     assert "| moving block | 100% · 0.73 | 87% · 0.73 |" in text and "| cartpole | 100% · 0.73 | - |" in text
-    assert "| VAD (ours) | 30.00 [15.00, 60.00] | 10% | 30.00 · 31.00 [15.00, 60.00] | 10% | 40% (of all starts: 40%) |" in text
-    assert "| perfect encoder | 100.0 [50.0, 200.0] | 0 / 0 / 20 | 2% |" in text
+    assert "| VAD (ours) | 30.00 [10.00, 50.00] | 50% | 31.00 [11.00, 51.00] | 50% | 40% (of all starts: 50%) |" in text
+    assert "| perfect encoder | 100.0 | 0 / 0 / 2 | 2% |" in text
 
 
 def test_quick_aliasing_cost_run(tmp_path, capsys):
@@ -232,6 +246,6 @@ def test_quick_aliasing_cost_run(tmp_path, capsys):
     assert numbers["seeds"] == [0] and set(numbers["rod"]) == {"bubbles"}
     for handle in ("plain", "collar"):
         assert set(numbers["rod"]["bubbles"][handle]) == {"ae", "e2c", "ad", "vad"}
-    pole = numbers["rows"]["bubbles"]
+    pole = numbers["cartpole"]["bubbles"]
     assert set(pole) == {"ae", "e2c", "ad", "vad", "oracle", "perfect encoder", "none"}
-    assert pole["perfect encoder"]["median"]["steps_mean"] == pole["oracle"]["median"]["steps_mean"] == 50
+    assert pole["perfect encoder"]["summary"]["steps"]["median"] == pole["oracle"]["summary"]["steps"]["median"] == 50

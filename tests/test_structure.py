@@ -169,6 +169,31 @@ def test_only_the_worlds_their_protocols_and_the_recipes_know_which_world_they_w
                                            "if model.env_name == 'rod': pass")) == [1, 2, 3]
 
 
+def named_worlds(tree: ast.AST, names: set) -> list[int]:
+    """Lines with a string literal that is one of `names` (a world, a recipe or a task)."""
+    return [node.lineno for node in ast.walk(tree) if isinstance(node, ast.Constant) and node.value in names]
+
+
+def test_worlds_recipes_and_tasks_are_found_not_listed():
+    """A world is its envs/ module (WORLD, RECIPES) and its protocol module (WORLD, BOUNDS,
+    TASKS): they are found, so no other module lists them. Only the worlds, their protocols, the
+    problem sets (each about one world), the explorers (each of one world) and the command
+    line's README figure (the moving block) name a world, a recipe or a task."""
+    from tvad_mini import envs, protocols, recipes
+    from tvad_mini.__main__ import task_help
+    assert envs.WORLDS == {module.WORLD.name: module.WORLD for module in envs.MODULES}
+    assert {module.__name__.split(".")[-1] for module in envs.MODULES} == {p.stem for p in (PACKAGE / "envs").glob("*.py")} - {"__init__", "base"}
+    assert recipes.RECIPES == {name: r for module in envs.MODULES for name, r in getattr(module, "RECIPES", {}).items()}
+    assert {module.WORLD for module in protocols.world_protocols()} == set(envs.WORLDS)
+    assert all(f"{name}: {task.about}" in task_help() for name, task in protocols.tasks().items())
+    names = set(envs.WORLDS) | set(recipes.RECIPES) | set(protocols.tasks())
+    allowed = ("tvad_mini.envs", "tvad_mini.protocols", "tvad_mini.course", "tvad_mini.widgets", "tvad_mini.__main__")
+    found = {module_name(path): named_worlds(ast.parse(path.read_text()), names) for path in PACKAGE.rglob("*.py")
+             if not module_name(path).startswith(allowed)}
+    assert not {name: lines for name, lines in found.items() if lines}, f"these modules name a world, recipe or task: {found}"
+    assert named_worlds(ast.parse("make_env('rod')\nRECIPES = {'rod_bubbles': 1}\nx = 'rods'"), names) == [1, 2]
+
+
 def test_every_world_declares_the_whole_interface():
     from tvad_mini.envs import Env, make_env
     worlds = [make_env("moving_block"), make_env("moving_block", window="full"), make_env("rod", sensor="gelslim"),

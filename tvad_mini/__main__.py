@@ -83,13 +83,14 @@ def reproduce(args) -> int:
     return 0
 
 
-TASKS = {"moving-block": "Table 1 with LQR and MPC rows", "latent-analysis": "Fig. B.4, Tables 4 and 5",
-         "rod": "Tables 2 and 6, rod grasping with both sensors",
-         "cartpole": "Table 3, the tactile cartpole with both sensors",
-         "aliasing-cost": "ideal-controller bounds on every world, the rod and the cartpole with a collar"}
+def task_help() -> str:
+    """Every task `reproduce` runs, with what it measures (imports the protocols: torch)."""
+    from .protocols import tasks
+    return "; ".join(f"{name}: {task.about}" for name, task in tasks().items())
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv=None) -> argparse.ArgumentParser:
+    """The parser; it lists the reproduce tasks only when asked about reproduce (that loads torch)."""
     parser = argparse.ArgumentParser(prog="python -m tvad_mini",
                                      description="tvad-mini: geometric aliasing in tactile control, after TactileVAD.")
     commands = parser.add_subparsers(dest="command", required=True, metavar="command")
@@ -106,7 +107,8 @@ def build_parser() -> argparse.ArgumentParser:
     fig.add_argument("--out", default=REPOSITORY / "docs", help="folder for the PNG files")
     fig.set_defaults(run=figures, validate=check_figures)
     rep = commands.add_parser("reproduce", help="measure the paper's tables on our simulations")
-    rep.add_argument("task", choices=list(TASKS), help="; ".join(f"{k}: {v}" for k, v in TASKS.items()))
+    asked = list(sys.argv[1:] if argv is None else argv)[:1] == ["reproduce"]
+    rep.add_argument("task", help=task_help() if asked else "the table to measure (`reproduce --help` lists them)")
     rep.add_argument("--quick", action="store_true", help="a smoke run on one training seed ($TVAD_SEED, else 0) instead of "
                      "five: moving-block and latent-analysis train for a quarter of the steps (not the reference numbers); "
                      "cartpole runs 5 trials of at most 50 steps")
@@ -122,7 +124,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     """Run one command; a bad argument is one line on stderr (argparse's style) and exit 2."""
-    parser = build_parser()
+    parser = build_parser(argv)
     args = parser.parse_args(argv)
     commands = {name: action for action in parser._subparsers._group_actions for name, action in action.choices.items()}
     try:

@@ -15,9 +15,11 @@ from .models.latent_models import LatentModel
 from .tracking import TRACKER, LatentTracker, TrackerConfig
 from .training import same_obs
 
+HORIZONS = (1, 5, 10)            # the k-step prediction errors of the paper's tables
+
 
 @torch.no_grad()
-def prediction_errors(model: LatentModel, test_data: Trajectories, horizons=(1, 5, 10)) -> dict:
+def prediction_errors(model: LatentModel, test_data: Trajectories, horizons=HORIZONS) -> dict:
     """{"reconstruction": MSE of decode(embed(x_t)) to x_t over all test observations,
     h: MSE of the h-step prediction decode(A^h z_t + ...) to x_{t+h} over every start t
     with t + h <= T}, z_t = model.embed(x_t): the latent from x_t alone."""
@@ -28,7 +30,7 @@ def prediction_errors(model: LatentModel, test_data: Trajectories, horizons=(1, 
 
 
 @torch.no_grad()
-def history_errors(model: LatentModel, test_data: Trajectories, horizons=(1, 5, 10),
+def history_errors(model: LatentModel, test_data: Trajectories, horizons=HORIZONS,
                    tracker: TrackerConfig = TRACKER) -> dict:
     """{h: MSE of the h-step prediction to x_{t+h} from the tracker's latent z_t} over every
     start t with t + h <= T: z_t is causal, from x_0..x_t and u_0..u_{t-1} (LatentTracker,

@@ -1,10 +1,14 @@
-"""The worlds. `make_env(name)` builds one by name."""
-from .base import Env
-from .cartpole import TactileCartpole
-from .moving_block import MovingBlock
-from .rod import RodGrasp
+"""The worlds: one module each, declaring its class as WORLD and its reference recipes as
+RECIPES (if it has any). `make_env(name)` builds one by name; nothing else lists them."""
+import importlib
+import pkgutil
 
-WORLDS = {"moving_block": MovingBlock, "rod": RodGrasp, "cartpole": TactileCartpole}
+from .base import Env
+
+MODULES = [importlib.import_module(f"{__name__}.{info.name}") for info in pkgutil.iter_modules(__path__)
+           if info.name != "base"]
+WORLDS = {module.WORLD.name: module.WORLD for module in MODULES}
+RECIPES = {name: recipe for module in MODULES for name, recipe in getattr(module, "RECIPES", {}).items()}
 
 
 def make_env(name: str, **options) -> Env:
@@ -14,4 +18,4 @@ def make_env(name: str, **options) -> Env:
     return WORLDS[name](**options)
 
 
-__all__ = ["Env", "MovingBlock", "RodGrasp", "TactileCartpole", "WORLDS", "make_env"]
+__all__ = ["Env", "RECIPES", "WORLDS", "make_env"]

@@ -267,3 +267,6 @@ class CartpoleTrial:
         self.run(TURN_S, gripper_velocities=list(zip((-omega * y).tolist(), (omega * x).tolist())), spin=omega)
         self.run(SETTLE_S)
         return phi
+
+
+WORLD = TactileCartpole

@@ -141,3 +141,51 @@ class MovingBlock(Env):
         ax.set(xticks=range(0, self.grid + 1, 5), yticks=range(0, self.grid + 1, 5),
                title=title if title is not None else f"state ({state[0]}, {state[1]})")
         return ax
+
+
+# The reference recipes of this world (tvad_mini.recipes: `tv.pretrained(name, kind)`): the world,
+# the data (paper appendix B.2 and Table 1: 500 random trajectories of 20 steps to train on, 500
+# others to test on, collected with a policy) and each model's config and training options.
+DATA = {"train": {"n_traj": 500, "horizon": 20, "seed": 0}, "test": {"n_traj": 500, "horizon": 20, "seed": 1}}
+# Recipes searched on in-bounds data, each model within 30 s of training on one core, and
+# checked on several data seeds: the decoder-only models' fit varies with the dataset. Measured
+# (reconstruction MSE; 1/5/10-step MSE; one-step exactness from unaliased x_t, the issue's >= 95%):
+# AE: 1000 steps at batch 1024: rec 8.4e-3; 4000 steps at batch 256: 1.7e-3 (the paper's 2.2e-3).
+# E2C: w_cons 1 keeps rec near 1e-2 whatever the steps; w_cons 0.1: rec 5.5e-3, 1-step 12e-3;
+#   w_cons 0.01 lets A contract (eigenvalue 0.53) and the 5/10-step errors triple.
+# AD: rollouts of 4 steps, lr 3e-3 (the earlier recipe): exact 0.79; rollouts of 8-16 worse
+#   (0.52-0.68); 1-step rollouts, lr 1e-2, codebook_lr 0.1, 5500 steps: exact 0.978 on one
+#   dataset, 0.78-0.79 on two others (the codebook's chart folds; more steps or batch 128 do
+#   not unfold it).
+# VAD: with init_log_var -1 the outcome depends on the dataset: exact 0.967 on one, 0.75 and
+#   0.52-0.57 (five training seeds) on others, whose charts fold. A wide start, init_log_var 1
+#   (the search sees blurred latents first and settles the chart before the variance shrinks),
+#   gives 0.86-0.89 at 4500 steps and 0.92-0.95 at 6000 on three datasets; init_log_var 2:
+#   0.87-0.88; w_cons 10: 0.84-0.87; 2-step rollouts: 0.88-1.00 but 40 s; batch 128 x 9000
+#   steps: 0.91-0.95 in 37 s.
+MODELS = {
+    "ae": {"config": {}, "train": {"steps": 4000, "lr": 3e-3, "batch_size": 256}},
+    "e2c": {"config": {}, "train": {"steps": 4000, "lr": 3e-3, "batch_size": 256, "w_cons": 0.1}},
+    "ad": {"config": {}, "train": {"steps": 5500, "lr": 1e-2, "codebook_lr": 0.1, "w_cons": 10.0,
+                                   "batch_size": 256}},
+    "vad": {"config": {"init_log_var": 1.0},
+            "train": {"steps": 5500, "lr": 1e-2, "codebook_lr": 0.1, "w_rec": 3.0, "w_cons": 3.0,
+                      "batch_size": 256}},
+}
+# The full window's 20 x 20 images cost more per step: fewer steps keep each model within 30 s
+# (all four still reach the goal in every trial; 4000-5500 steps fit better but take 38-48 s).
+FULL_WINDOW_MODELS = {
+    "ae": {"config": {}, "train": {**MODELS["ae"]["train"], "steps": 2000}},
+    "e2c": {"config": {}, "train": {**MODELS["e2c"]["train"], "steps": 2000}},
+    "ad": {"config": {}, "train": {**MODELS["ad"]["train"], "steps": 3500}},
+    "vad": {"config": MODELS["vad"]["config"], "train": {**MODELS["vad"]["train"], "steps": 3000}},
+}
+RECIPES = {
+    "moving_block": {"world": {"name": "moving_block", "settings": {}}, "data": {**DATA, "policy": "in_bounds"},
+                     "models": MODELS},
+    "moving_block_walls": {"world": {"name": "moving_block", "settings": {}}, "data": {**DATA, "policy": "uniform"},
+                           "models": MODELS},
+    "moving_block_full": {"world": {"name": "moving_block", "settings": {"window": "full"}},
+                          "data": {**DATA, "policy": "in_bounds"}, "models": FULL_WINDOW_MODELS},
+}
+WORLD = MovingBlock

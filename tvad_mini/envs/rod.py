@@ -345,3 +345,39 @@ def draw_space(space: pymunk.Space, ax) -> None:
         warnings.filterwarnings("ignore", "matplotlib_util.DrawOptions is deprecated", DeprecationWarning)
         options = pymunk.matplotlib_util.DrawOptions(ax)
     space.debug_draw(options)
+
+
+# The reference recipes of this world (tvad_mini.recipes), paper section 5.3: 500 trajectories of
+# 10 regrasps on the 20 mm rod to train on, 500 others to test on; the collar's the same.
+ROD_DATA = {"train": {"n_traj": 500, "horizon": 10, "seed": 0}, "test": {"n_traj": 500, "horizon": 10, "seed": 1}}
+# The rod recipes, measured on the 20 mm rod (LQR from 50 random starts, 20 steps, mean pose
+# error in mm; each 3000-step run 45-75 s on one core):
+# - without rollouts the codebook's chart folds: VAD 19.7 mm (bubbles) whatever the steps (5000),
+#   the width (256), the latent size (6) or init_log_var (0); the pose is not an affine function
+#   of the latent (R^2 0.01 for x). Prediction on 3-step rollouts ties each trajectory's entries
+#   together: VAD 2.2 and 2.7 mm (bubbles, seeds 0 and 1); 6-step rollouts: 43 mm (gelslim).
+# - VAD with init_log_var 1: gelslim 22.0 and 1.6 mm (seeds 0 and 2); init_log_var -1: bubbles
+#   10.1 and 11.2, gelslim 2.9, 10.2, 9.9 (seeds 0, 1, 3). w_cons 10: gelslim 24.0.
+# - Failures are the starts far off in x and theta: the pose runs into the box at y = 50 or
+#   -20, where the world stops it and the linear latent model no longer holds.
+# - `reproduce rod` with this recipe (seeds 0, 1, 2; 50 starts from seed 0), 20 mm rod: VAD 2.8,
+#   2.6, 5.0 mm (bubbles) and 16.3, 6.6, 64.7 (gelslim); see README for every model and rod.
+ROD_TRAIN = {"steps": 3000, "lr": 1e-2, "codebook_lr": 0.1, "w_rec": 3.0, "w_cons": 3.0, "batch_size": 256,
+             "rollout_steps": 3}
+ROD_MODELS = {
+    "ae": {"config": {}, "train": {"steps": 3000, "lr": 3e-3, "batch_size": 256, "rollout_steps": 3}},
+    "e2c": {"config": {}, "train": {"steps": 3000, "lr": 3e-3, "batch_size": 256, "w_cons": 0.1, "rollout_steps": 3}},
+    "ad": {"config": {}, "train": ROD_TRAIN},
+    "vad": {"config": {"init_log_var": 1.0}, "train": ROD_TRAIN},
+}
+RECIPES = {
+    **{f"rod_{sensor}": {"world": {"name": "rod", "settings": {"sensor": sensor, "rod_diameter_mm": 20.0,
+                                                               "handle": "plain"}},
+                         "data": {**ROD_DATA, "policy": "in_bounds"}, "models": ROD_MODELS}
+       for sensor in SENSORS},
+    **{f"rod_collar_{sensor}": {"world": {"name": "rod", "settings": {"sensor": sensor, "rod_diameter_mm": 20.0,
+                                                                      "handle": "collar"}},
+                                "data": {**ROD_DATA, "policy": "in_bounds"}, "models": ROD_MODELS}
+       for sensor in SENSORS},
+}
+WORLD = RodGrasp

@@ -202,6 +202,7 @@ class VAD(DecoderOnlyModel):
 
 
 MODELS = {"ae": AE, "e2c": E2C, "ad": AD, "vad": VAD}
+KINDS = tuple(MODELS)          # the four models, in the paper's order
 
 
 def model_class(kind: str) -> type[LatentModel]:

@@ -1,16 +1,26 @@
 """The tactile cartpole's protocol (paper section 5.4, Table 3): trials of at most max_steps
 perturbation-regrasp-turn steps, the low level under test batched over the trials; a trial
-ends when the rod slips out of the hand or drops."""
+ends when the rod slips out of the hand or drops. Also what `reproduce cartpole` measures and
+prints (Table 3)."""
 from __future__ import annotations
+
+import time
 
 import numpy as np
 
 from ..arrays import as_array
 from ..control import LQR
-from ..envs import TactileCartpole
+from ..envs import make_env
+from ..envs.cartpole import TactileCartpole
+from ..envs.rod import SENSORS
 from ..ideal import IdealController
-from ..models.latent_models import LatentModel
+from ..models.latent_models import KINDS, LatentModel
+from ..parallel import run_jobs
+from ..recipes import pretrained, training_seeds
+from ..results import by_method, contrasts
 from ..settings import check_count
+from ..tables import NAMES, beside, differences_table, seeds_note, spread
+from ..tasks import Task
 from ..tracking import TRACKER
 from ..trials import LatentController, Trials
 
@@ -140,6 +150,10 @@ def angle_error(trials: Trials) -> float:
 
 
 KNOWS = ("state", "observation")       # what the ideal controllers may know here (tvad_mini.ideal)
+WORLD = "cartpole"
+BOUNDS = {**{f"cartpole, {sensor}": {"sensor": sensor} for sensor in SENSORS},      # `reproduce aliasing-cost`
+          **{f"cartpole with a collar, {sensor}": {"sensor": sensor, "handle": "collar"} for sensor in SENSORS}}
+BOUND_TRIALS, BOUND_TRIALS_QUICK = {"n_trials": 20, "max_steps": 200}, {"n_trials": 3, "max_steps": 30}
 
 
 def ideal_trials(env, knows: str, representative: str = "nearest", n_trials: int = 20, max_steps: int = 200,
@@ -152,3 +166,102 @@ def ideal_trials(env, knows: str, representative: str = "nearest", n_trials: int
 def reached(trials: Trials) -> float:
     """The protocol's success: the fraction of trials that survive every step."""
     return trials.alive(trials.horizon)
+
+
+# `python -m tvad_mini reproduce cartpole` (tvad_mini.reproduce): Table 3.
+TABLE3 = {"n_trials": 20, "max_steps": 200, "seed": 0}     # 20 trials (paper), capped at 200 steps
+TABLE3_QUICK = {"n_trials": 5, "max_steps": 50, "seed": 0}
+ENDINGS = ("slip", "drop", "cap")
+
+
+def trials_row(trials: Trials) -> dict:
+    """Table 3's numbers of the cartpole's Trials: each trial's steps survived ("steps"), the
+    angle error (one number, rad) and per ending whether each trial ended so (("ended", why))."""
+    ended = np.array([reason or "cap" for reason in trials.reasons])
+    return {"steps": trials.steps, "angle": angle_error(trials), **{("ended", why): ended == why for why in ENDINGS}}
+
+
+def low_level(method: str, seed, recipe: str, progress: bool = False) -> dict:
+    """cartpole_trials' options for `method`: a reference's, or the model of `recipe` and `method`
+    (a kind) with training seed `seed`."""
+    return CARTPOLE_REFERENCES.get(method) or {"controller": pretrained(recipe, method, seed=seed, progress=progress)}
+
+
+def table3_job(sensor: str, method: str, seed, protocol: dict, progress: bool = False) -> dict:
+    """One row of Table 3: `method` (a model kind, with its training `seed`, or a reference) as
+    the cartpole's low level under `protocol` (cartpole_trials' keyword arguments)."""
+    env = make_env("cartpole", sensor=sensor)
+    return trials_row(cartpole_trials(env, **low_level(method, seed, f"rod_{sensor}", progress), **protocol))
+
+
+def table3(quick: bool = False, progress: bool = True, jobs: int = 1) -> dict:
+    """Table 3 for both sensors: the tactile cartpole with the rod world's four models (the
+    training seeds SEEDS, one with `quick`) as the low level, and the references: the true pose
+    ("oracle"), the true pose with Gaussian noise of std CARTPOLE_NOISE ("noisy oracle"), no
+    correction ("none"). `quick`: TABLE3_QUICK's trials instead of TABLE3's. Per sensor and
+    method a Measured; `jobs` > 1 runs that many rows at once in worker processes (the numbers
+    are the same)."""
+    check_count("jobs", jobs)
+    start = time.perf_counter()
+    protocol, seeds = TABLE3_QUICK if quick else TABLE3, training_seeds(quick)
+    todo = [(sensor, method, seed, protocol) for seed in seeds for sensor in SENSORS for method in KINDS]
+    todo += [(sensor, method, None, protocol) for sensor in SENSORS for method in CARTPOLE_REFERENCES]
+    methods = by_method([job[:3] for job in todo], run_jobs(table3_job, todo, jobs, "Table 3", progress))
+    return {"task": "cartpole", "quick": quick, "seeds": list(seeds), "protocol": protocol, "noise": CARTPOLE_NOISE,
+            "methods": methods, "differences": {sensor: contrasts(rows, ("steps",)) for sensor, rows in methods.items()},
+            "seconds": time.perf_counter() - start}
+
+
+# The paper's Table 3 (tactile cartpole, real robot, 20 trials): steps survived (mean, std), rod angle error [rad].
+PAPER_TABLE3 = {"ae": (11.84, 7.42, 0.2949), "e2c": (8.12, 3.17, 0.2682), "ad": (11.73, 7.95, 0.2057),
+                "vad": (73.06, 23.25, 0.09267)}
+REFERENCE_NAMES = {"oracle": "oracle (true pose)", "noisy oracle": "oracle, noisy pose", "none": "no correction"}
+
+
+def endings(measured) -> str:
+    """How the trials ended, median over the seeds of the counts: "slip / drop / cap"."""
+    return " / ".join(f"{measured.summary(('ended', why), np.sum).median:g}" for why in ENDINGS)
+
+
+def table3_tables(results: dict) -> str:
+    """`reproduce cartpole`: Table 3 for each sensor, the paper's numbers in brackets: per
+    method the steps and angle over the training seeds (tables.spread), the median std, the
+    range of the mean steps over the seeds, and which differences of VAD's steps are outside
+    the noise."""
+    protocol = results["protocol"]
+    parts = [f"Ours (paper). {protocol['n_trials']} trials (paper: 20) of at most {protocol['max_steps']} steps per seed; "
+             f"low level: the rod world's models with latent LQR, or a reference; the noisy oracle sees the pose with "
+             f"Gaussian noise of std {results['noise']} (mm, mm, rad). {seeds_note(results)}"]
+    spread_column = len(results["seeds"]) > 1
+    for sensor, methods in results["methods"].items():
+        head = ["Method", "Steps Mean", "Std", "Rod angle error [rad]"]
+        head += ["Steps Mean, min to max over seeds"] * spread_column + ["ended: slip / drop / cap (median)"]
+        lines = [f"## Table 3, {sensor}", "| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
+        for method, measured in methods.items():
+            steps, paper = measured.summary("steps"), PAPER_TABLE3.get(method, (None, None, None))
+            ours = (spread(steps, "{:.2f}".format), f"{measured.summary('steps', np.std).median:.2f}",
+                    spread(measured.summary("angle"), "{:.4f}".format))
+            cells = [NAMES.get(method) or REFERENCE_NAMES[method]]
+            cells += [beside(value, None if reference is None else f"{reference:g}") for value, reference in zip(ours, paper)]
+            cells += [f"{steps.min:.2f} to {steps.max:.2f}"] * spread_column + [endings(measured)]
+            lines.append("| " + " | ".join(cells) + " |")
+        parts.append("\n".join(lines))
+        if results.get("differences", {}).get(sensor):
+            parts += [f"## Table 3, {sensor}: VAD's mean steps against each other low level's",
+                      differences_table({"steps survived": results["differences"][sensor]["steps"]}, "{:.1f}".format, "steps")]
+    return "\n\n".join(parts)
+
+
+def cartpole_table(results: dict) -> str:
+    """Cartpole trials of one training seed: {low level name: Trials} -> a Markdown table of the
+    steps survived (mean, std), the rod angle error and how the trials ended."""
+    lines = ["| low level | steps survived, mean | std | rod angle error [rad] | ended: slip / drop / cap |",
+             "|---|---|---|---|---|"]
+    for name, result in results.items():
+        ended = [reason or "cap" for reason in result.reasons]
+        lines.append(f"| {REFERENCE_NAMES.get(name, name)} | {result.steps.mean():.1f} | {result.steps.std():.1f} | "
+                     f"{angle_error(result):.4f} | " + " / ".join(str(ended.count(why)) for why in ENDINGS) + " |")
+    return "\n".join(lines)
+
+
+TASKS = {"cartpole": Task(table3, table3_tables, "Table 3, the tactile cartpole with both sensors")}
