@@ -351,20 +351,41 @@ def stderr_texts(page) -> list[str]:
             if o["mime"] == STDERR and not TRACEBACK.search(o["text"])]
 
 
-def image_hash(explorer) -> str | None:
-    """A hash of the figure an explorer's Output widget shows (None while there is none)."""
-    images = explorer.locator(".widget-output img")
-    if images.count() == 0:
+PIXELS = """async (shown) => {
+  const src = shown.src, img = new Image();           // the picture of one src, even if shown changes meanwhile
+  img.src = src;
+  await img.decode();
+  const canvas = document.createElement('canvas');
+  canvas.width = img.naturalWidth; canvas.height = img.naturalHeight;
+  const context = canvas.getContext('2d');
+  context.drawImage(img, 0, 0);
+  const data = context.getImageData(0, 0, canvas.width, canvas.height).data;
+  let transparent = 0, varied = false;
+  for (let i = 0; i < data.length; i += 4) {
+    if (data[i + 3] < 255) transparent++;
+    if (data[i] !== data[0] || data[i + 1] !== data[1] || data[i + 2] !== data[2]) varied = true;
+  }
+  return {src, pixels: data.length / 4, transparent, varied};
+}"""
+
+
+def figure_of(explorer):
+    """A hash of the figure the explorer's FigureView shows (None while there is none), read
+    with its pixels; AssertionError when it is blank (one colour) or has transparent pixels."""
+    images = explorer.locator("img.widget-image")
+    if images.count() == 0 or not images.first.get_attribute("src"):
         return None
-    src = images.first.get_attribute("src")
-    return hashlib.sha256(src.encode()).hexdigest() if src else None
+    pixels = images.first.evaluate(PIXELS)
+    assert pixels["pixels"] > 0 and pixels["varied"], f"the figure is blank: {pixels['pixels']} pixels of one colour"
+    assert pixels["transparent"] == 0, f"the figure has {pixels['transparent']} transparent pixel(s) of {pixels['pixels']}"
+    return hashlib.sha256(pixels["src"].encode()).hexdigest()
 
 
 def interact(explorer, timeout_s: float) -> str:
     """Change the explorer's first control that can change, once (a slider one step by
     keyboard, a toggle button not selected yet by a click), and wait for its figure to change.
     Returns what was done; AssertionError if the figure stays as it was."""
-    before = image_hash(explorer)
+    before = figure_of(explorer)
     assert before is not None, "the explorer shows no figure"
     controls = explorer.locator(".widget-slider, .widget-toggle-buttons")
     for i in range(controls.count()):
@@ -393,7 +414,7 @@ def interact(explorer, timeout_s: float) -> str:
         raise AssertionError(f"none of its {controls.count()} control(s) can change")
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
-        after = image_hash(explorer)
+        after = figure_of(explorer)
         if after is not None and after != before:
             return done
         time.sleep(0.25)
@@ -467,14 +488,24 @@ PROBE = [
     "print(repr(plt.figure())); plt.close('all')\n"
     # a Markdown table printed as text, and one rendered
     "from IPython.display import Markdown\nprint('| a | b |\\n|---|---|\\n| 1 | 2 |')\ndisplay(Markdown('| a | b |\\n|---|---|'))",
-    # two explorers that redraw, and one whose figure never changes
+    # two explorers that redraw, one whose figure never changes, one whose redraw is partly
+    # transparent and one whose redraw is blank
     "from tvad_mini import widgets\nwidgets.aliasing_explorer(env)",
     # (its slider has one value: the interaction takes the toggle buttons)
-    "mode, one, shown = W.ToggleButtons(options=[1, 5]), W.IntSlider(0, 0, 0), W.Output()\n"
-    "scene = lambda: env.draw([mode.value, 1]).figure\nmode.observe(lambda _: widgets.redraw_into(shown, scene), 'value')\n"
-    "widgets.redraw_into(shown, scene)\nW.VBox([one, mode, shown])",
-    "still, out = W.IntSlider(0, 0, 5), W.Output()\n"
-    "widgets.redraw_into(out, lambda: env.draw([1, 1]).figure)\nW.VBox([still, out])",
+    "mode, one, shown = W.ToggleButtons(options=[1, 5]), W.IntSlider(0, 0, 0), widgets.FigureView()\n"
+    "scene = lambda: env.draw([mode.value, 1]).figure\nmode.observe(lambda _: shown.redraw(scene), 'value')\n"
+    "shown.redraw(scene)\nW.VBox([one, mode, shown])",
+    "still, out = W.IntSlider(0, 0, 5), widgets.FigureView()\n"
+    "out.redraw(lambda: env.draw([1, 1]).figure)\nW.VBox([still, out])",
+    "import io\ndef png(transparent, blank=False):\n    fig = env.draw([2, 1]).figure\n    if blank: fig.clf()\n"
+    "    buffer = io.BytesIO()\n    fig.savefig(buffer, format='png', transparent=transparent, facecolor='none' if transparent else 'white')\n"
+    "    plt.close(fig)\n"
+    "    return buffer.getvalue()\n"
+    "see, faded = W.IntSlider(0, 0, 5), widgets.FigureView()\n"
+    "faded.image.value = png(False)\nsee.observe(lambda _: setattr(faded.image, 'value', png(True)), 'value')\n"
+    "W.VBox([see, faded])",
+    "gone, blank = W.IntSlider(0, 0, 5), widgets.FigureView()\nblank.image.value = png(False)\n"
+    "gone.observe(lambda _: setattr(blank.image, 'value', png(False, blank=True)), 'value')\nW.VBox([gone, blank])",
     "raise ValueError('probe failure')",
     "print('never runs')",
 ]
@@ -483,16 +514,17 @@ PROBE = [
 def test_checks_catch_failures(lab, browser):
     """The checks above find what they look for: a probe notebook with a failing cell, a text
     progress bar, widgets shown as text, a Markdown table printed as text, an explorer that
-    never redraws and one that does not render."""
+    never redraws, one whose redraw is partly transparent, one whose redraw is blank, and one
+    that does not render."""
     nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(source) for source in PROBE])
     nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
     nbformat.write(nb, lab.root / "probe.ipynb")
     with notebook_page(browser, lab, "probe.ipynb") as page:
         open_and_run(page, lab, "probe.ipynb", 120)                 # stops at the failure, long before
         found = problems(page)
-        assert found.pop("not run") == ["cell 7"]
-        assert found.pop("errors") == ["cell 6: ValueError: probe failure"]
-        assert [t.split(":")[0] for t in found.pop("tracebacks")] == ["cell 6"]
+        assert found.pop("not run") == ["cell 9"]
+        assert found.pop("errors") == ["cell 8: ValueError: probe failure"]
+        assert [t.split(":")[0] for t in found.pop("tracebacks")] == ["cell 8"]
         assert [t.split(": ", 1)[1] for t in found.pop("text fallbacks")] == [
             "VBox(children=", "IntSlider(value=", "<Figure size 640x480 with"]
         assert [t.split(":")[0] for t in found.pop("tqdm as text")] == ["cell 1"]
@@ -500,9 +532,11 @@ def test_checks_catch_failures(lab, browser):
         assert not found
         assert page.locator(".jp-Cell").nth(0).locator(".widget-hprogress").count() == 1   # the bar is a widget
         assert any("harmless" in text for text in stderr_texts(page))
-        with pytest.raises(AssertionError, match="explorer 3 of 3: slider .* the figure did not change"):
-            check_explorers(page, expected=3, timeout_s=5)
-        with pytest.raises(AssertionError, match="2 explorer"):
+        page.evaluate(MARK_EXPLORERS)
+        for i, failure in ((2, "slider .* the figure did not change"), (3, "transparent pixel"), (4, "blank")):
+            with pytest.raises(AssertionError, match=failure):
+                interact(page.locator(f'[data-explorer="{i}"]'), 5)
+        with pytest.raises(AssertionError, match="4 explorer"):
             page.evaluate("() => document.querySelectorAll('[data-explorer]').forEach(e => e.removeAttribute('data-explorer'))")
             page.evaluate("() => document.querySelectorAll('.widget-output')[1].remove()")
-            check_explorers(page, expected=3, timeout_s=5)
+            check_explorers(page, expected=5, timeout_s=5)

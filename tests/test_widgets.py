@@ -1,3 +1,5 @@
+import re
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -17,6 +19,21 @@ def test_show_aliasing_finds_every_alias():
     fig, others = widgets.show_aliasing(env, 6, 0)
     plt.close(fig)
     assert len(others) == 0
+
+
+def test_figure_view_shows_an_opaque_png_per_redraw(capsys):
+    """JupyterLab's inline backend makes figures transparent ((1, 1, 1, 0)): the explorers'
+    PNGs are opaque anyway, and each redraw replaces the image with the new figure."""
+    import io
+    env, view = tv.make_env("moving_block"), widgets.FigureView()
+    with matplotlib.rc_context({"figure.facecolor": (1, 1, 1, 0), "axes.facecolor": (1, 1, 1, 0)}):
+        view.redraw(lambda: print("drawn") or env.draw([1, 1]).figure)
+        first = view.image.value
+        view.redraw(lambda: env.draw([2, 1]).figure)
+    pixels = plt.imread(io.BytesIO(view.image.value))
+    assert pixels.shape[2] == 4 and np.all(pixels[..., 3] == 1.0)
+    assert first != view.image.value and view.image.format == "png"
+    assert "drawn" in capsys.readouterr().out and plt.get_fignums() == []
 
 
 def test_explorer_redraws_on_slider_change(capsys):
@@ -115,11 +132,14 @@ def test_cartpole_trial_explorer_follows_the_slider_and_the_method(capsys):
                "oracle": tv.cartpole_trials(env, "oracle", n_trials=1, max_steps=12, seed=0)}
     box = widgets.cartpole_trial_explorer(env, results)
     method, step = box.children[:2]
-    assert step.max == results["none"].steps[0] - 1
-    step.value = 3
-    assert f"pole angle {results['none'].trajectory['tilts'][0, 3]:+.3f} rad" in capsys.readouterr().out
+    assert step.min == 1 and step.max == results["none"].steps[0]
+    step.value = 4                                                      # the fourth step: index 3
+    printed = capsys.readouterr().out
+    assert f"step 4: the pose in the hand x " in printed and "mm, theta" in printed
+    assert not re.search(r"\[\s*-?\d", re.sub(r"\x1b\[[0-9;]*[A-Za-z]", "", printed))   # no numpy array printed
+    assert f"pole angle {results['none'].trajectory['tilts'][0, 3]:+.3f} rad" in printed
     method.value = "oracle"
-    assert step.max == 11 and "relative pose seen" in capsys.readouterr().out
+    assert step.max == 12 and "the pose in the hand" in capsys.readouterr().out
     plt.close("all")
 
 

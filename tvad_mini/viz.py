@@ -188,14 +188,21 @@ def plot_rod_trial(env: RodGrasp, trajectory: dict, trial: int = 0, ax=None, tit
     return ax
 
 
+def pose_text(pose) -> str:
+    """A rod-world pose (3,) for a reader: "x -0.04 mm, y 41.45 mm, theta +0.060 rad"."""
+    x, y, theta = np.asarray(pose, float)
+    return f"x {x:+.2f} mm, y {y:.2f} mm, theta {theta:+.3f} rad"
+
+
 def plot_cartpole_frame(env: TactileCartpole, result, trial: int, t: int):
-    """Step t of one trial of the cartpole's Trials: the scene after the perturbation, both
-    imprints, and the pole angle and pose over the whole trial with step t marked."""
-    fig, axes = plt.subplots(1, 4, figsize=(14, 3.4), width_ratios=(1.2, 0.8, 0.8, 1.6))
+    """Step t + 1 (index t) of one trial of the cartpole's Trials: the scene after the
+    perturbation, both imprints, and the pole angle and pose over the whole trial with the step
+    marked (the legend below the plot, every line in it)."""
+    fig, axes = plt.subplots(1, 4, figsize=(14, 3.9), width_ratios=(1.2, 0.8, 0.8, 1.6))
     path = result.trajectory
     pose = np.clip(path["poses"][trial, t], env.state_low, env.state_high)
     env.draw(pose, ax=axes[0], cart=path["carts"][trial, t], tilt=path["tilts"][trial, t],
-                  title=f"step {t + 1}: after the perturbation")
+             title=f"step {t + 1}: after the perturbation")
     draw_imprints(env.observe(pose[None])[0], axes=axes[1:3])
     ax = axes[3]
     steps = np.arange(1, result.horizon + 1)
@@ -204,11 +211,13 @@ def plot_cartpole_frame(env: TactileCartpole, result, trial: int, t: int):
     twin = ax.twinx()
     twin.plot(steps, path["poses"][trial, :, 1] - env.goal_state[1], c="tab:green", lw=0.8, label="y - goal y [mm]")
     twin.set_ylabel("y - goal y [mm]", color="tab:green")
-    ax.axvline(t + 1, c="k", lw=0.8)
+    ax.axvline(t + 1, c="k", lw=0.8, label=f"step {t + 1}")
     ended = result.reasons[trial] or "reached the cap"
-    ax.set(xlabel="step", title=f"trial {trial}: {result.steps[trial]} steps survived ({ended})",
+    ax.set(xlabel="step", ylabel="rad", title=f"trial {trial}: {result.steps[trial]} steps survived ({ended})",
            xlim=(0, result.steps[trial] + 2))
-    ax.legend(fontsize=7, loc="upper left")
+    lines = ax.get_lines() + twin.get_lines()
+    ax.legend(lines, [line.get_label() for line in lines], fontsize=8, ncol=2, loc="upper center",
+              bbox_to_anchor=(0.5, -0.2))
     fig.tight_layout()
     return fig
 

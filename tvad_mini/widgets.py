@@ -2,11 +2,12 @@
 can call; the figures come from tvad_mini.viz."""
 from __future__ import annotations
 
+import io
+
 import ipywidgets as W
 import matplotlib.pyplot as plt
 import numpy as np
 import torch
-from IPython.display import display
 
 from . import aliasing, ideal, viz
 from .arrays import as_array
@@ -20,12 +21,29 @@ from .tracking import TRACKER, LatentTracker, TrackerConfig
 from .trials import closed_loop
 
 
-def redraw_into(out: W.Output, draw) -> None:
-    """Replace what `out` shows with the figure draw() returns (and anything it prints)."""
-    with out:
-        out.clear_output(wait=True)
-        fig = draw()
-        display(fig)
+def figure_png(fig) -> bytes:
+    """The figure as an opaque PNG (white behind everything), as JupyterLab's inline backend
+    would show it (100 dpi, cropped tight)."""
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=100, bbox_inches="tight", facecolor="white", transparent=False)
+    return buffer.getvalue()
+
+
+class FigureView(W.VBox):
+    """An explorer's figure: an Image widget whose PNG each redraw replaces in one message (never
+    a cleared output waiting for the next, never a transparent pixel), above what the drawing
+    printed."""
+
+    def __init__(self):
+        self.image, self.text = W.Image(format="png"), W.Output()
+        super().__init__([self.image, self.text])
+
+    def redraw(self, draw) -> None:
+        """Show the figure draw() returns (and anything it prints) instead of the last one."""
+        self.text.clear_output()
+        with self.text:
+            fig = draw()
+        self.image.value = figure_png(fig)
         plt.close(fig)
 
 
@@ -50,7 +68,7 @@ def aliasing_explorer(env: MovingBlock) -> W.Widget:
         raise ValueError(f"env must be a discrete world whose states can all be listed (the moving block), got {env!r}")
     x = W.IntSlider(0, 0, int(env.state_high[0]), description="x (column)")
     y = W.IntSlider(0, 0, int(env.state_high[1]), description="y (row)")
-    out = W.Output()
+    view = FigureView()
     n_classes = len(aliasing.aliasing_classes(env.observe(env.all_states())))
 
     def draw():
@@ -59,9 +77,9 @@ def aliasing_explorer(env: MovingBlock) -> W.Widget:
         return fig
 
     for slider in (x, y):
-        slider.observe(lambda _: redraw_into(out, draw), "value")
-    redraw_into(out, draw)
-    return W.VBox([W.HBox([x, y]), out])
+        slider.observe(lambda _: view.redraw(draw), "value")
+    view.redraw(draw)
+    return W.VBox([W.HBox([x, y]), view])
 
 
 def controlled_trial(env: MovingBlock, model, start, goal, q1: float = 1.0, q2: float = 1.0, r: float = 0.1,
@@ -85,7 +103,7 @@ def control_explorer(env: MovingBlock, model, start=(15, 5), goal=(5, 0)) -> W.W
     step = W.IntSlider(0, 0, 10, description="step")
     for slider in (sx, sy, gx, gy):
         slider.continuous_update = False
-    out, trial = W.Output(), {}
+    view, trial = FigureView(), {}
 
     def draw():
         fig = viz.plot_controlled_step(env, model, trial, step.value, (gx.value, gy.value))
@@ -93,18 +111,18 @@ def control_explorer(env: MovingBlock, model, start=(15, 5), goal=(5, 0)) -> W.W
         return fig
 
     def rerun(_=None):
-        with out:
-            out.clear_output(wait=True)
+        view.text.clear_output()
+        with view.text:
             print(f"running {which.value.upper()} for 10 steps ...")   # shown while the loop runs (about 1 s)
         trial.update(controlled_trial(env, model, (sx.value, sy.value), (gx.value, gy.value), q1.value, q2.value,
                                       r.value, which.value))
-        redraw_into(out, draw)
+        view.redraw(draw)
 
     for w in (sx, sy, gx, gy, q1, q2, r, which):
         w.observe(rerun, "value")
-    step.observe(lambda _: redraw_into(out, draw), "value")
+    step.observe(lambda _: view.redraw(draw), "value")
     rerun()
-    return W.VBox([W.HBox([sx, sy, gx, gy]), W.HBox([q1, q2, r]), W.HBox([which, step]), out])
+    return W.VBox([W.HBox([sx, sy, gx, gy]), W.HBox([q1, q2, r]), W.HBox([which, step]), view])
 
 
 def tracked_trajectory(model, data, index: int, tracker: TrackerConfig = TRACKER) -> dict:
@@ -131,11 +149,11 @@ def tracking_explorer(env: MovingBlock, model, data, index: int = 0) -> W.Widget
     """A time slider stepping through one tracked trajectory of `data`."""
     track = tracked_trajectory(model, data, index)
     t = W.IntSlider(0, 0, data.horizon, description="time t")
-    out = W.Output()
+    view = FigureView()
     draw = lambda: viz.plot_tracking_step(env, model, track, t.value)  # noqa: E731
-    t.observe(lambda _: redraw_into(out, draw), "value")
-    redraw_into(out, draw)
-    return W.VBox([t, out])
+    t.observe(lambda _: view.redraw(draw), "value")
+    view.redraw(draw)
+    return W.VBox([t, view])
 
 
 def noise_explorer(models: dict, n_entries: int = 300, seed: int = 0) -> W.Widget:
@@ -145,11 +163,11 @@ def noise_explorer(models: dict, n_entries: int = 300, seed: int = 0) -> W.Widge
     check_count("n_entries", n_entries)
     result = noise_sensitivity(models, levels=NOISE_LEVELS, n_entries=n_entries, seed=seed)
     level = W.SelectionSlider(options=list(NOISE_LEVELS), value=0.1, description="noise", continuous_update=False)
-    out = W.Output()
+    view = FigureView()
     draw = lambda: viz.plot_noise_inference(result, NOISE_LEVELS.index(level.value))  # noqa: E731
-    level.observe(lambda _: redraw_into(out, draw), "value")
-    redraw_into(out, draw)
-    return W.VBox([level, out])
+    level.observe(lambda _: view.redraw(draw), "value")
+    view.redraw(draw)
+    return W.VBox([level, view])
 
 
 def rod_pose(worlds: dict, sensor: str, x: float, y: float, theta: float):
@@ -174,7 +192,7 @@ def rod_pose_explorer(worlds: dict) -> W.Widget:
     y = W.FloatSlider(10.0, min=low[1], max=high[1], step=0.5, description="y [mm]", **opts)
     theta = W.FloatSlider(0.0, min=round(low[2], 2), max=round(high[2], 2), step=0.01, description="theta [rad]", **opts)
     sensor = W.ToggleButtons(options=list(worlds), description="sensor")
-    out = W.Output()
+    view = FigureView()
 
     def draw():
         fig, others = rod_pose(worlds, sensor.value, x.value, y.value, theta.value)
@@ -183,9 +201,9 @@ def rod_pose_explorer(worlds: dict) -> W.Widget:
         return fig
 
     for control in (x, y, theta, sensor):
-        control.observe(lambda _: redraw_into(out, draw), "value")
-    redraw_into(out, draw)
-    return W.VBox([W.HBox([x, y, theta]), sensor, out])
+        control.observe(lambda _: view.redraw(draw), "value")
+    view.redraw(draw)
+    return W.VBox([W.HBox([x, y, theta]), sensor, view])
 
 
 def rod_trial(models: dict, sensor: str, diameter: float, start, steps: int = 20, r: float = 0.1) -> dict:
@@ -209,7 +227,7 @@ def rod_control_explorer(models: dict, start=(-12.0, 5.0, 0.6)) -> W.Widget:
     sensor = W.ToggleButtons(options=list(models), description="sensor")
     diameter = W.ToggleButtons(options=[("15 mm", 15.0), ("20 mm (train)", 20.0), ("30 mm", 30.0)], value=20.0,
                                description="rod")
-    out = W.Output()
+    view = FigureView()
 
     def draw():
         trial = rod_trial(models, sensor.value, diameter.value, (x.value, y.value, theta.value))
@@ -223,14 +241,15 @@ def rod_control_explorer(models: dict, start=(-12.0, 5.0, 0.6)) -> W.Widget:
         return fig
 
     for control in (x, y, theta, sensor, diameter):
-        control.observe(lambda _: redraw_into(out, draw), "value")
-    redraw_into(out, draw)
-    return W.VBox([W.HBox([x, y, theta]), W.HBox([sensor, diameter]), out])
+        control.observe(lambda _: view.redraw(draw), "value")
+    view.redraw(draw)
+    return W.VBox([W.HBox([x, y, theta]), W.HBox([sensor, diameter]), view])
 
 
 def cartpole_trial_explorer(env, results: dict, trial: int = 0) -> W.Widget:
-    """A slider over the steps of one cartpole trial and a toggle between methods: the scene,
-    the imprints and the pole angle at each step. results: {method name: the cartpole's Trials}."""
+    """A slider over the steps of one cartpole trial (1 to the steps it survived) and a toggle
+    between methods: the scene, the imprints and the pole angle at each step. results: {method
+    name: the cartpole's Trials}."""
     check_world(env)
     non_empty(results, "results", "cartpole Trials ({method: tv.cartpole_trials(...)})")
     check_count("trial", trial, minimum=0)
@@ -238,26 +257,26 @@ def cartpole_trial_explorer(env, results: dict, trial: int = 0) -> W.Widget:
         raise ValueError(f"trial must be below the number of trials, {min(len(r.steps) for r in results.values())}, "
                          f"got {trial}")
     method = W.ToggleButtons(options=list(results), description="low level")
-    t = W.IntSlider(0, min=0, max=max(int(results[method.value].steps[trial]) - 1, 0), description="step",
+    t = W.IntSlider(1, min=1, max=max(int(results[method.value].steps[trial]), 1), description="step",
                     continuous_update=False)
-    out = W.Output()
+    view = FigureView()
 
     def draw():
-        result = results[method.value]
-        print(f"relative pose seen: {np.round(result.trajectory['poses'][trial, t.value], 2)} (goal {env.goal_state}); "
-              f"pole angle {result.trajectory['tilts'][trial, t.value]:+.3f} rad")
-        return viz.plot_cartpole_frame(env, result, trial, t.value)
+        result, index = results[method.value], t.value - 1
+        print(f"step {t.value}: the pose in the hand {viz.pose_text(result.trajectory['poses'][trial, index])} "
+              f"(goal {viz.pose_text(env.goal_state)}); pole angle {result.trajectory['tilts'][trial, index]:+.3f} rad")
+        return viz.plot_cartpole_frame(env, result, trial, index)
 
     def new_method(_):
         step = t.value
-        t.max = max(int(results[method.value].steps[trial]) - 1, 0)
+        t.max = max(int(results[method.value].steps[trial]), 1)
         if t.value == step:             # else the slider's own observer has redrawn already
-            redraw_into(out, draw)
+            view.redraw(draw)
 
     method.observe(new_method, "value")
-    t.observe(lambda _: redraw_into(out, draw), "value")
-    redraw_into(out, draw)
-    return W.VBox([method, t, out])
+    t.observe(lambda _: view.redraw(draw), "value")
+    view.redraw(draw)
+    return W.VBox([method, t, view])
 
 
 def placed_guesses(env, model, encoder, trials, trial: int) -> dict:
@@ -290,7 +309,7 @@ def belief_explorer(env, model, encoder, trials, trial: int = 0) -> W.Widget:
         ideal.beliefs_along(env, states[None], trials.trajectory["actions"][trial:trial + 1]).values())}
     guesses = placed_guesses(env, model, encoder, trials, trial)
     t = W.IntSlider(0, min=0, max=len(states) - 1, description="step", continuous_update=False)
-    out = W.Output()
+    view = FigureView()
 
     def draw():
         fig, axes = plt.subplots(1, 2, figsize=(10, 4.2), width_ratios=(0.8, 1.6))
@@ -301,6 +320,6 @@ def belief_explorer(env, model, encoder, trials, trial: int = 0) -> W.Widget:
         fig.tight_layout()
         return fig
 
-    t.observe(lambda _: redraw_into(out, draw), "value")
-    redraw_into(out, draw)
-    return W.VBox([t, out])
+    t.observe(lambda _: view.redraw(draw), "value")
+    view.redraw(draw)
+    return W.VBox([t, view])
