@@ -222,17 +222,22 @@ def plot_cartpole_frame(env: TactileCartpole, result, trial: int, t: int):
     return fig
 
 
+MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
+
+
 def plot_survival(results: dict, ax=None, title: str = ""):
     """Survival curves: per method the fraction of trials alive against steps, its mean steps
-    in the legend. results: {name: Trials}."""
+    in the legend (right of the plot). Curves that coincide (all alive to the end) stay apart:
+    each has its own marker, its marks offset along the steps. results: {name: Trials}."""
     ax = _axes(ax)
-    widths = np.linspace(5, 1, len(results))          # thick first, so that curves that coincide stay visible
-    for (name, result), width in zip(results.items(), widths):
+    widths = np.linspace(4, 1.2, len(results))        # thick first, so that curves that coincide stay visible
+    for i, ((name, result), width) in enumerate(zip(results.items(), widths)):
         steps = np.arange(result.horizon + 1)
-        ax.step(steps, [result.alive(t) for t in steps], where="post", lw=width,
-                label=f"{name} (mean {result.steps.mean():.1f})")
-    ax.set(xlabel="steps", ylabel="fraction of trials alive", ylim=(-0.03, 1.03), title=title)
-    ax.legend(fontsize=7)
+        every = max(result.horizon // 8, 1)
+        ax.step(steps, [result.alive(t) for t in steps], where="post", lw=width, marker=MARKERS[i % len(MARKERS)],
+                ms=6, markevery=(i * every // max(len(results), 1), every), label=f"{name} (mean {result.steps.mean():.1f})")
+    ax.set(xlabel="steps", ylabel="fraction of trials alive", ylim=(-0.03, 1.05), title=title)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     return ax
 
 

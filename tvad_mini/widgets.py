@@ -233,8 +233,9 @@ def rod_control_explorer(models: dict, start=(-12.0, 5.0, 0.6)) -> W.Widget:
         trial = rod_trial(models, sensor.value, diameter.value, (x.value, y.value, theta.value))
         env = trial["env"]
         print(f"final pose error after 20 steps: {trial['error']:.1f} mm")
-        fig, axes = plt.subplots(1, 5, figsize=(15, 3.4), width_ratios=(1.3, 1, 1, 1, 1))
+        fig, axes = plt.subplots(1, 5, figsize=(15, 4.2), width_ratios=(2, 1, 1, 1, 1))
         viz.plot_rod_trial(env, trial, ax=axes[0], title=f"{sensor.value}, {diameter.value:g} mm rod")
+        axes[0].legend(fontsize=9, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0)
         viz.draw_imprints(trial["obs"][0, -1], axes=axes[1:3], title="final ")
         viz.draw_imprints(env.observe(env.goal_state[None])[0], axes=axes[3:], title="goal ")
         fig.tight_layout()
