@@ -8,6 +8,7 @@ import ipywidgets as W
 import matplotlib.pyplot as plt
 import numpy as np
 import torch
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 from . import aliasing, ideal, viz
 from .arrays import as_array
@@ -21,12 +22,24 @@ from .tracking import TRACKER, LatentTracker, TrackerConfig
 from .trials import closed_loop
 
 
+def drawn(png: bytes) -> bool:
+    """Whether a PNG is a drawn figure: every pixel opaque, not all of one colour."""
+    pixels = plt.imread(io.BytesIO(png)).reshape(-1, 4)
+    return bool(np.all(pixels[:, 3] == 1.0) and np.any(pixels[:, :3] != pixels[0, :3]))
+
+
 def figure_png(fig) -> bytes:
     """The figure as an opaque PNG (white behind everything), as JupyterLab's inline backend
-    would show it (100 dpi, cropped tight)."""
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=100, bbox_inches="tight", facecolor="white", transparent=False)
-    return buffer.getvalue()
+    would show it (100 dpi, cropped tight), rendered on a plain Agg canvas of its own. In a
+    kernel a render sometimes comes back fully transparent: it is rendered again, and a
+    RuntimeError says so if that fails twice, so that a blank picture is never shown."""
+    FigureCanvasAgg(fig)
+    for _ in range(2):
+        buffer = io.BytesIO()
+        fig.savefig(buffer, format="png", dpi=100, bbox_inches="tight", facecolor="white", transparent=False)
+        if drawn(buffer.getvalue()):
+            return buffer.getvalue()
+    raise RuntimeError("matplotlib rendered this figure blank twice")
 
 
 class FigureView(W.VBox):
