@@ -97,18 +97,16 @@ def test_lesson_recipes_are_what_the_lessons_load():
 
 @pytest.fixture(scope="module")
 def cached_models():
-    """Train the models the lessons load (their recipes, seed 0) that $TVAD_CACHE lacks, so the
-    lessons only load them; with a fresh cache (the CI) this trains them once for the whole run."""
-    from tvad_mini.recipes import RECIPES, cache_path, pretrained
-    start, trained = time.perf_counter(), []
-    for task in lesson_recipes(RECIPES):
-        for kind in RECIPES[task]["models"]:
-            if not cache_path(task, kind).exists():
-                pretrained(task, kind)
-                trained.append(f"{task}/{kind}")
+    """Train the models the lessons load (their recipes, the default seed) that $TVAD_CACHE
+    lacks, two at a time (2 cores), so the lessons only load them; with a fresh cache (the CI)
+    this trains them once for the whole run."""
+    from tvad_mini.recipes import RECIPES, cache_models
+    start = time.perf_counter()
+    trained = cache_models([(task, kind, None) for task in lesson_recipes(RECIPES) for kind in RECIPES[task]["models"]],
+                           jobs=2)
     if trained:
         print(f"\n[browser] trained {len(trained)} uncached model(s) in {time.perf_counter() - start:.0f} s: "
-              + ", ".join(trained))
+              + ", ".join(Path(path).name for path in trained))
 
 
 # --- the browser --------------------------------------------------------------------------

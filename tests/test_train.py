@@ -179,3 +179,12 @@ def test_pretrained_refuses_a_cache_it_cannot_write_before_training(instant_reci
     with pytest.raises(ValueError, match="cannot be written|is a file"):
         pretrained("moving_block", "ae")
     assert instant_recipes == []                                                # refused before any training
+
+
+def test_cache_models_trains_only_what_the_cache_lacks(instant_recipes):
+    from tvad_mini.recipes import cache_models
+    todo = [("moving_block", "ae", None), ("moving_block", "vad", 1)]
+    assert cache_models(todo) == [str(cache_path("moving_block", "ae")), str(cache_path("moving_block", "vad", 1))]
+    assert cache_models(todo) == [] and instant_recipes == ["ae", "vad"]          # cached now: nothing trains
+    with pytest.raises(ValueError, match="jobs"):
+        cache_models(todo, jobs=0)

@@ -23,6 +23,7 @@ from .envs import RECIPES, make_env
 from .files import cache_dir
 from .models.config import WorldSpec
 from .models.latent_models import LatentModel, load_model, make_model
+from .parallel import run_jobs
 from .settings import check_count
 from .training import TrainConfig, train
 from .version import __version__
@@ -152,3 +153,18 @@ def pretrained(name: str, kind: str, seed: int | None = None, progress: bool = F
     path.parent.mkdir(parents=True, exist_ok=True)
     model.save(path)
     return model
+
+
+def cached_file(name: str, kind: str, seed: int | None = None, progress: bool = False) -> str:
+    """pretrained(name, kind, seed), for its side effect: the path of the cached model file."""
+    pretrained(name, kind, seed, progress)
+    return str(cache_path(name, kind, seed))
+
+
+def cache_models(todo: list, jobs: int = 1, progress: bool = False) -> list[str]:
+    """Train and cache every model of `todo` [(recipe, kind, seed or None)] that the cache lacks,
+    `jobs` at a time in worker processes of one torch thread each (the models are the same as
+    one at a time); returns the files written."""
+    check_count("jobs", jobs)
+    missing = [(name, kind, seed) for name, kind, seed in todo if not cache_path(name, kind, seed).exists()]
+    return run_jobs(cached_file, missing, jobs, "models", progress) if missing else []
