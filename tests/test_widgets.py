@@ -135,7 +135,7 @@ def test_cartpole_trial_explorer_follows_the_slider_and_the_method(capsys):
     assert step.min == 1 and step.max == results["none"].steps[0]
     step.value = 4                                                      # the fourth step: index 3
     printed = capsys.readouterr().out
-    assert f"step 4: the pose in the hand x " in printed and "mm, theta" in printed
+    assert "step 4: the pose in the hand x " in printed and "mm, theta" in printed
     assert not re.search(r"\[\s*-?\d", re.sub(r"\x1b\[[0-9;]*[A-Za-z]", "", printed))   # no numpy array printed
     assert f"pole angle {results['none'].trajectory['tilts'][0, 3]:+.3f} rad" in printed
     method.value = "oracle"
