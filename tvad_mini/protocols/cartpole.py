@@ -258,9 +258,9 @@ def cartpole_table(results: dict) -> str:
     lines = ["| low level | steps survived, mean | std | rod angle error [rad] | ended: slip / drop / cap |",
              "|---|---|---|---|---|"]
     for name, result in results.items():
-        ended = [reason or "cap" for reason in result.reasons]
+        row = trials_row(result)
         lines.append(f"| {REFERENCE_NAMES.get(name, name)} | {result.steps.mean():.1f} | {result.steps.std():.1f} | "
-                     f"{angle_error(result):.4f} | " + " / ".join(str(ended.count(why)) for why in ENDINGS) + " |")
+                     f"{row['angle']:.4f} | " + " / ".join(str(row[('ended', why)].sum()) for why in ENDINGS) + " |")
     return "\n".join(lines)
 
 
