@@ -122,7 +122,7 @@ def plot_controlled_step(env: MovingBlock, model, trial: dict, step: int, goal):
     right.plot(*trial["latents"][0, :step + 1].T, "o-", c="tab:orange", ms=4, label="chosen latent")
     right.plot(*trial["goal_latents"][0], "*", c="tab:green", ms=14, label="goal latent")
     right.set(title="latent space", xlabel="$z_1$", ylabel="$z_2$")
-    right.legend(fontsize=7, loc="best")
+    right.legend(fontsize=8, loc="best")
     fig.tight_layout()
     return fig
 
@@ -137,7 +137,7 @@ def plot_tracking_step(env: MovingBlock, model, track: dict, t: int):
     axes[1].scatter(*track["candidates"][t].T, s=10, c="0.35", label="candidates")
     axes[1].plot(*track["chosen"][t], "o", c="tab:orange", ms=9, label="chosen")
     axes[1].set(title="latent space", xlabel="$z_1$", ylabel="$z_2$")
-    axes[1].legend(fontsize=7)
+    axes[1].legend(fontsize=8)
     if t < len(track["predicted"]):
         draw_observation(track["predicted"][t], ax=axes[2], title=f"predicted x(t+1) after u = {cells(track['actions'][t])}",
                          cmap="Oranges")
@@ -159,7 +159,7 @@ def plot_noise_inference(result: dict, level_index: int = 0):
         ax.scatter(*scores["_z_gth"].T, s=6, c="k", label="true")
         ax.scatter(*scores["_inferred"][level_index].T, s=6, c="tab:red", alpha=0.6, label="inferred")
         ax.set(title=f"{kind.upper()}: latent error {scores['latent'][level_index]:.3f}", xlabel="$z_1$", ylabel="$z_2$")
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=8)
     fig.tight_layout()
     return fig
 
@@ -184,7 +184,7 @@ def plot_rod_trial(env: RodGrasp, trajectory: dict, trial: int = 0, ax=None, tit
     env.draw(states[-1], ax=ax, path=states, title=title)
     ax.add_patch(Polygon(env.pad_outline(env.goal_state), fill=False, ls="--", ec="tab:green", lw=1.2,
                          label="goal pose"))
-    ax.legend(fontsize=7, loc="lower right")
+    ax.legend(fontsize=8, loc="lower right")
     return ax
 
 
@@ -263,5 +263,5 @@ def plot_beliefs_along(env, states, beliefs: dict, guesses: dict | None = None, 
     ax.axhline(env.goal_state[axis], c="k", ls=":", lw=1, label="goal")
     ax.set(xlim=(-0.5, len(states) - 0.5), ylim=(env.state_low[axis] - 3, env.state_high[axis] + 3),
            xlabel="step", ylabel=f"coordinate {axis} of the state", title=title)
-    ax.legend(fontsize=7, loc="upper right", ncol=2)
+    ax.legend(fontsize=8, loc="upper right", ncol=2)
     return ax
