@@ -181,6 +181,29 @@ def test_pretrained_refuses_a_cache_it_cannot_write_before_training(instant_reci
     assert instant_recipes == []                                                # refused before any training
 
 
+def test_two_callers_that_need_a_model_at_once_train_it_once(instant_recipes, monkeypatch):
+    """The second waits for the first one's file: the lock that keeps test workers and jobs from
+    training one model twice."""
+    import threading
+    import time
+    from tvad_mini import recipes
+    quick = recipes.train_recipe
+
+    def slow(*args):
+        time.sleep(0.5)
+        return quick(*args)
+    monkeypatch.setattr(recipes, "train_recipe", slow)
+    kinds = []
+    callers = [threading.Thread(target=lambda: kinds.append(recipes.pretrained("moving_block", "ae").kind)) for _ in range(2)]
+    for caller in callers:
+        caller.start()
+    for caller in callers:
+        caller.join()
+    path = cache_path("moving_block", "ae")
+    assert kinds == ["ae", "ae"] and instant_recipes == ["ae"]
+    assert [p.name for p in path.parent.iterdir()] == [path.name]                 # no lock file left
+
+
 def test_cache_models_trains_only_what_the_cache_lacks(instant_recipes):
     from tvad_mini.recipes import cache_models
     todo = [("moving_block", "ae", None), ("moving_block", "vad", 1)]

@@ -16,7 +16,13 @@ import hashlib
 import json
 import os
 import warnings
+from contextlib import contextmanager
 from pathlib import Path
+
+try:
+    import fcntl
+except ImportError:      # Windows
+    fcntl = None
 
 from .data import Trajectories, collect
 from .envs import RECIPES, make_env
@@ -132,26 +138,58 @@ def check_cache_writable(folder: Path) -> None:
         raise ValueError(f"the model cache {folder} ($TVAD_CACHE) cannot be written: no permission on {probe}")
 
 
+def cached_model(path: Path, name: str, kind: str, seed: int) -> tuple[LatentModel | None, str | None]:
+    """(the model cached at `path`, None) when it is what recipe `name`, `kind` and `seed` make;
+    else (None, what is wrong with the file, or None when there is none)."""
+    if not path.exists():
+        return None, None
+    try:
+        model = load_model(path)
+        problem = matches(model, name, kind, seed)
+    except ValueError as err:
+        return None, str(err)
+    return (model, None) if problem is None else (None, problem)
+
+
+@contextmanager
+def training_lock(path: Path):
+    """Hold an exclusive lock while this process trains the model of `path`, so that processes
+    that need the same model at once (test workers, reproduce jobs) wait for its file instead
+    of training it again. The lock file goes when training ends. POSIX only (fcntl); without
+    it, no lock."""
+    if fcntl is None:
+        yield
+        return
+    lock = path.with_name(f".{path.name}.lock")
+    with open(lock, "w") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            lock.unlink(missing_ok=True)
+
+
 def pretrained(name: str, kind: str, seed: int | None = None, progress: bool = False) -> LatentModel:
     """The model of `kind` trained by recipe `name` with training seed `seed` (default
     $TVAD_SEED, else 0), from the cache when it is there; trained by train_recipe and cached
     otherwise, with a warning naming the file when a cached one is damaged or is not this
-    recipe's model. A cache folder that cannot be written is refused before any training."""
+    recipe's model. A cache folder that cannot be written is refused before any training; a
+    process that finds another one training the same model waits for it and loads its file."""
     seed = training_seed(seed)
     path = cache_path(name, kind, seed)
-    if path.exists():
-        try:
-            model = load_model(path)
-            problem = matches(model, name, kind, seed)
-        except ValueError as err:
-            problem = str(err)
-        if problem is None:
-            return model
-        warnings.warn(f"retraining {path}: {problem}", stacklevel=2)
+    model, problem = cached_model(path, name, kind, seed)
+    if model is not None:
+        return model
     check_cache_writable(path.parent)
-    model = train_recipe(name, kind, seed, progress)
     path.parent.mkdir(parents=True, exist_ok=True)
-    model.save(path)
+    with training_lock(path):
+        model, later = cached_model(path, name, kind, seed)      # trained meanwhile by another process?
+        if model is not None:
+            return model
+        if problem or later:
+            warnings.warn(f"retraining {path}: {later or problem}", stacklevel=2)
+        model = train_recipe(name, kind, seed, progress)
+        model.save(path)
     return model
 
 
