@@ -379,12 +379,10 @@ def figure_of(explorer):
     return hashlib.sha256(pixels["src"].encode()).hexdigest()
 
 
-def interact(explorer, timeout_s: float) -> str:
-    """Change the explorer's first control that can change, once (a slider one step by
-    keyboard, a toggle button not selected yet by a click), and wait for its figure to change.
-    Returns what was done; AssertionError if the figure stays as it was."""
-    before = figure_of(explorer)
-    assert before is not None, "the explorer shows no figure"
+def change_first_control(explorer, key: str | None = None) -> tuple[str, str | None]:
+    """Change the explorer's first control that can change, once (a slider one step by keyboard,
+    towards `key` where given, a toggle button not selected yet by a click); returns what was
+    done and the key pressed."""
     controls = explorer.locator(".widget-slider, .widget-toggle-buttons")
     for i in range(controls.count()):
         control = controls.nth(i)
@@ -396,27 +394,40 @@ def interact(explorer, timeout_s: float) -> str:
             label = control.locator(".widget-label").inner_text()
             handle.scroll_into_view_if_needed()
             handle.focus()
-            handle.press("ArrowLeft" if value == high else "ArrowRight")
+            key = key or ("ArrowLeft" if value == high else "ArrowRight")
+            handle.press(key)
             done = f"slider {label!r} {value} -> {handle.get_attribute('aria-valuenow')}"
             assert handle.get_attribute("aria-valuenow") != value, f"{done}: the slider did not move"
-        else:
-            buttons = control.locator("button:not(.mod-active):not([disabled])")
-            if buttons.count() == 0:
-                continue
+            return done, key
+        buttons = control.locator("button:not(.mod-active):not([disabled])")
+        if buttons.count():
             label = buttons.first.inner_text()
             buttons.first.scroll_into_view_if_needed()
             buttons.first.click()
-            done = f"toggle button {label!r}"
-        break
-    else:
-        raise AssertionError(f"none of its {controls.count()} control(s) can change")
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        after = figure_of(explorer)
-        if after is not None and after != before:
-            return done
-        time.sleep(0.25)
-    raise AssertionError(f"{done}: the figure did not change within {timeout_s:.0f} s")
+            return f"toggle button {label!r}", None
+    raise AssertionError(f"none of its {controls.count()} control(s) can change")
+
+
+def interact(explorer, timeout_s: float) -> str:
+    """Change the explorer's first control and wait for its figure to change. Where it has not
+    changed after half of `timeout_s`, the control is changed once more (in one CI run of many
+    a keyboard step in JupyterLab never reached the kernel) and the report says so. Returns
+    what was done; AssertionError if the figure stays as it was."""
+    before = figure_of(explorer)
+    assert before is not None, "the explorer shows no figure"
+    done, key = [], None
+    for _ in range(2):
+        what, key = change_first_control(explorer, key)
+        done.append(what)
+        deadline = time.monotonic() + timeout_s / 2
+        while time.monotonic() < deadline:
+            after = figure_of(explorer)
+            if after is not None and after != before:
+                return ", then ".join(done)
+            time.sleep(0.25)
+    said = " ".join(explorer.inner_text().split())[-300:]
+    raise AssertionError(f"{', then '.join(done)}: the figure did not change within {timeout_s:.0f} s; "
+                         f"the page's problems: {problems(explorer.page)}; the explorer's text: {said!r}")
 
 
 def check_explorers(page, expected: int, timeout_s: float = REDRAW_TIMEOUT_S) -> list[str]:

@@ -52,12 +52,15 @@ class FigureView(W.VBox):
         super().__init__([self.image, self.text])
 
     def redraw(self, draw) -> None:
-        """Show the figure draw() returns (and anything it prints) instead of the last one."""
+        """Show the figure draw() returns (and anything it prints, or the error a drawing raised)
+        instead of the last one."""
         self.text.clear_output()
         with self.text:
             fig = draw()
-        self.image.value = figure_png(fig)
-        plt.close(fig)
+            try:
+                self.image.value = figure_png(fig)
+            finally:
+                plt.close(fig)
 
 
 def non_empty(value, name: str, what: str) -> dict:
