@@ -177,17 +177,17 @@ def pretrained(name: str, kind: str, seed: int | None = None, progress: bool = F
     process that finds another one training the same model waits for it and loads its file."""
     seed = training_seed(seed)
     path = cache_path(name, kind, seed)
-    model, problem = cached_model(path, name, kind, seed)
+    model, _ = cached_model(path, name, kind, seed)
     if model is not None:
         return model
     check_cache_writable(path.parent)
     path.parent.mkdir(parents=True, exist_ok=True)
     with training_lock(path):
-        model, later = cached_model(path, name, kind, seed)      # trained meanwhile by another process?
+        model, problem = cached_model(path, name, kind, seed)    # trained meanwhile by another process?
         if model is not None:
             return model
-        if problem or later:
-            warnings.warn(f"retraining {path}: {later or problem}", stacklevel=2)
+        if problem:
+            warnings.warn(f"retraining {path}: {problem}", stacklevel=2)
         model = train_recipe(name, kind, seed, progress)
         model.save(path)
     return model
