@@ -231,3 +231,21 @@ def test_embed_of_a_row_does_not_depend_on_its_batch_mates(kind):
     pairs = torch.cat([model.embed(obs[[i, (i + 50) % len(obs)]])[:1] for i in range(0, len(obs), 7)])
     torch.testing.assert_close(alone, together[::7], atol=1e-5, rtol=0)
     torch.testing.assert_close(pairs, together[::7], atol=1e-5, rtol=0)
+
+
+@pytest.mark.parametrize("kind", ["ad", "vad"])
+def test_track_of_a_row_does_not_depend_on_its_batch_mates(kind):
+    env = tv.make_env("moving_block")
+    model = tv.make_model(kind, env, hidden=16)
+    data = tv.collect(env, 6, 4, seed=0)
+    tv.train(model, data, seed=0, progress=False, steps=30)
+
+    def track(rows):
+        tracker = LatentTracker(model, n_candidates=8, seed=3, start_steps=5, update_steps=3)
+        zs = [tracker.reset(data.obs[rows, 0])]
+        zs += [tracker.update(data.actions[rows, t], data.obs[rows, t + 1]) for t in range(3)]
+        return torch.stack(zs, 1)                                                   # (B, T + 1, n_z)
+
+    together = track([0, 1, 2, 3, 4, 5])
+    for rows in ([2], [2, 5], [5, 0, 2]):
+        torch.testing.assert_close(track(rows)[rows.index(2)], together[2], atol=1e-5, rtol=0)

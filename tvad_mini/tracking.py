@@ -48,7 +48,8 @@ class LatentTracker:
 
     reset(obs) starts the candidates by inference search (config.start_search()).
     update(action, obs) propagates them with (A, B) plus Gaussian noise (process_noise x the
-    codebook's std), refines them against the new observation (up to update_steps Adam steps
+    codebook's std; drawn once for the K candidates and shared by every trajectory, so that a
+    trajectory's track does not depend on the others in its batch), refines them against the new observation (up to update_steps Adam steps
     at update_lr, stopping once converged by update_tol, see models.search.refine) and
     returns, per trajectory, the candidate whose rolled-back trajectory has the lowest summed
     BCE against every observation seen, or only the latest `window` ones (for a world that
@@ -94,7 +95,8 @@ class LatentTracker:
         with torch.no_grad():
             _, _, std = self.model.codebook.stats()
             z = self.model.dynamics(self.candidates, action[:, None])
-            z = z + self.config.process_noise * std * torch.randn(z.shape, generator=self.gen)
+            noise = torch.randn(z.shape[1:], generator=self.gen)      # (K, n_z), the same for every row:
+            z = z + self.config.process_noise * std * noise          # a row's track is its own alone
         self.candidates = refine(decoder, z, obs, self.config.update_steps, self.config.update_lr, self.config.update_tol)
         with torch.no_grad():
             self.losses = self.window_losses(self.candidates)
