@@ -207,7 +207,7 @@ def fake_aliasing_cost_results():
 
     def rod_row(shift):
         return {"error": np.array([10.0, 50.0]) + shift, "reached": np.array([True, False]), "failed_two_sided": 0.4,
-                "two_sided_starts": np.array([True, False])}
+                "two_sided_starts": np.array([True, False]), "both_sides": 0.95, "knows_y": 0.5, "towards": float("nan")}
     pole = {"steps": np.array([100.0, 100.0]), "angle": 0.01, ("ended", "slip"): np.zeros(2), ("ended", "drop"): np.zeros(2),
             ("ended", "cap"): np.ones(2), "aliased_seen": 0.02}
     return {"seeds": [0], "tolerance_mm": 5.0, "protocol": {"n_trials": 2, "max_steps": 200},
@@ -223,6 +223,7 @@ def test_aliasing_cost_layout():
     assert "| world | state | observation, nearest |" in text
     assert "| moving block | 100% · 0.73 | 87% · 0.73 |" in text and "| cartpole | 100% · 0.73 | - |" in text
     assert "| VAD (ours) | 30.00 [10.00, 50.00] | 50% | 31.00 [11.00, 51.00] | 50% | 40% (of all starts: 50%) |" in text
+    assert "| VAD (ours) | 95% | 50% | - |" in text
     assert "| perfect encoder | 100.0 | 0 / 0 / 2 | 2% |" in text
 
 

@@ -200,3 +200,26 @@ def test_collar_aliasing_is_two_sided(collar):
     assert not two_sided(collar, collar.goal_state[None])[0]
     plain = tv.make_env("rod", sensor=collar.sensor.name)
     assert not two_sided(plain, plain.sample_states(60, 11)).any()          # the plain rod's aliasing is one-sided
+
+
+def test_first_step_beliefs_place_latents_by_the_models_chart(collar):
+    """A chart that is the pose itself (codebook latents = training states): candidates above and
+    below the goal are both sides, a latent 10 mm off the true y does not know it, and a first
+    move along the rod counts as towards the goal only when its sign says so."""
+    from types import SimpleNamespace
+    import torch
+    from tvad_mini.protocols.rod import chart_states, first_step_beliefs
+    ys = np.linspace(-60, 60, 25)                                               # 5 mm apart
+    train = SimpleNamespace(states=np.stack([np.zeros(25), ys, np.zeros(25)], axis=1)[:, None], obs=None)
+    model = SimpleNamespace(decoder_only=True, codebook=SimpleNamespace(mean=torch.as_tensor(train.states[:, 0])))
+    np.testing.assert_allclose(chart_states(model, train, [[0.0, 31.0, 0.1], [1.0, -59.0, 0.0]])[:, 1], [30, -60])
+    starts = np.array([[0.0, 30.0, 0.0], [0.0, -30.0, 0.0], [0.0, 20.0, 0.0]])
+    candidates = np.array([[[0, 30, 0], [0, -30, 0]], [[0, -30, 0], [0, -40, 0]], [[0, 30, 0], [0, 40, 0]]], dtype=float)
+    latents = np.array([[0, 30, 0], [0, -20, 0], [0, 20, 0]], dtype=float)
+    actions = np.array([[[0, -5, 0]], [[0, -5, 0]], [[0, 5, 0]]], dtype=float)
+    trials = SimpleNamespace(trajectory={"states": starts[:, None], "candidates": candidates[:, None],
+                                         "latents": latents[:, None], "actions": actions})
+    beliefs = first_step_beliefs(collar, model, train, trials)
+    assert beliefs["both_sides"].tolist() == [True, False, False]
+    assert beliefs["knows_y"].tolist() == [True, False, True]
+    assert beliefs["towards"].tolist() == [True, False, False]

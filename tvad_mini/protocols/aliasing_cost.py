@@ -14,7 +14,7 @@ from ..envs.rod import SENSORS
 from ..ideal import REPRESENTATIVES, IdealController
 from ..models.latent_models import KINDS
 from ..parallel import run_jobs
-from ..recipes import default_seed, pretrained, recipe_env
+from ..recipes import default_seed, pretrained, recipe_data, recipe_env
 from ..results import by_method
 from ..settings import check_count
 from ..tables import NAMES, bounds_table, spread
@@ -43,16 +43,28 @@ def bound_row(world: str, knows: str, representative: str, quick: bool, progress
 
 def collar_row(sensor: str, handle: str, kind: str, seed: int, quick: bool, progress: bool = False) -> dict:
     """Table 2's protocol for one model of the rod with `handle` (its own recipe): each trial's
-    final pose error ("error", mm), whether it reached the goal (within rod.TOLERANCE_MM), and of
-    the failed trials the share that started where the imprint cannot tell the side of the goal."""
+    final pose error ("error", mm), whether it reached the goal (within rod.TOLERANCE_MM), of
+    the failed trials the share that started where the imprint cannot tell the side of the goal
+    (two-sided), and what the model believed at the first step (rod.first_step_beliefs): from
+    two-sided starts the share whose candidates lie on both sides of the goal, from the others
+    the share whose latent is placed within rod.TOLERANCE_MM of the true y and, of those further
+    than that from the goal, the share whose first move along the rod points towards it."""
     name = f"rod_{sensor}" if handle == "plain" else f"rod_collar_{sensor}"
     env, model = recipe_env(name), pretrained(name, kind, seed=seed, progress=progress)
     trials = rod.lqr_trials(env, model, n_trials=ROD_TRIALS_QUICK if quick else ROD_TRIALS)
     failed = trials.errors > rod.TOLERANCE_MM
-    blind = rod.two_sided(env, trials.trajectory["states"][:, 0])
-    return {"error": trials.errors, "reached": ~failed,
-            "failed_two_sided": float(blind[failed].mean()) if failed.any() else float("nan"),
-            "two_sided_starts": blind}
+    starts = trials.trajectory["states"][:, 0]
+    blind = rod.two_sided(env, starts)
+    away = ~blind & (np.abs(starts[:, 1] - env.goal_state[1]) > rod.TOLERANCE_MM)
+    beliefs = rod.first_step_beliefs(env, model, recipe_data(name)[0], trials)
+    return {"error": trials.errors, "reached": ~failed, "failed_two_sided": share_of(blind, failed),
+            "two_sided_starts": blind, "both_sides": share_of(beliefs["both_sides"], blind),
+            "knows_y": share_of(beliefs["knows_y"], ~blind), "towards": share_of(beliefs["towards"], away)}
+
+
+def share_of(flags: np.ndarray, where: np.ndarray) -> float:
+    """The share of `flags` (n,) bool that are set among the trials `where` (n,) bool; NaN where none."""
+    return float(flags[where].mean()) if where.any() else float("nan")
 
 
 def collar_cartpole_row(sensor: str, method: str, seed, protocol: dict, progress: bool = False) -> dict:
@@ -116,6 +128,20 @@ def collar_table(rows: dict) -> str:
     return "\n".join(lines)
 
 
+def beliefs_table(collar: dict) -> str:
+    """{kind: Measured} on the collar rod for one sensor -> per model and training seed, what it
+    believed at the first step (collar_row): the shares of two-sided starts with candidates on
+    both sides of the goal, of the other starts with the latent within the tolerance of the true
+    y, and of those further from the goal with the first move towards it."""
+    lines = ["| Method | two-sided starts: candidates on both sides of the goal | other starts: latent within the "
+             "tolerance of the true y | other starts: first move along the rod towards the goal |", "|---|---|---|---|"]
+    for kind, measured in collar.items():
+        per_seed = [" / ".join("-" if np.isnan(v) else f"{v:.0%}" for v in measured.values(metric)[:, 0])
+                    for metric in ("both_sides", "knows_y", "towards")]
+        lines.append(f"| {NAMES[kind]} | " + " | ".join(per_seed) + " |")
+    return "\n".join(lines)
+
+
 def pole_table(methods: dict) -> str:
     """{method: Measured} of the collar cartpole for one sensor -> steps survived (tables.spread),
     how the trials ended and the share of aliased poses the low level saw."""
@@ -142,7 +168,12 @@ def aliasing_cost_tables(results: dict) -> str:
                   f"Error: median · mean [bootstrap 95% interval] over the training seeds {results['seeds']} and "
                   f"the trials; reached: median over the seeds of the share within {tolerance:g} mm; two-sided starts: "
                   "poses whose imprint is shared with poses on both sides of the goal.",
-                  collar_table(rows)]
+                  collar_table(rows),
+                  f"What each model believed at the first step on the collar rod, {sensor}, per training seed "
+                  f"({' / '.join(map(str, results['seeds']))}); its candidates and latent placed at the training states "
+                  "whose latents are nearest them; the other starts are those whose imprint tells the side "
+                  f"(and, for the first move, further than {tolerance:g} mm from the goal along the rod):",
+                  beliefs_table(rows["collar"])]
     for sensor, methods in results["cartpole"].items():
         parts.append(f"## Table 3 on the cartpole holding the collar, {sensor} ({protocol['n_trials']} trials of at most "
                      f"{protocol['max_steps']} steps)\n" + pole_table(methods))

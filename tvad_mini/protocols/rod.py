@@ -7,6 +7,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import torch
 
 from ..control import LQR
 from ..envs import make_env
@@ -20,6 +21,7 @@ from ..results import by_method, contrasts
 from ..settings import check_count
 from ..tables import NAMES, differences_table, error_table, sci, seeds_note, spread
 from ..tasks import Task
+from ..data import Trajectories
 from ..trials import Trials, control_trials
 
 TABLE2 = {"n_trials": 50, "steps": 20, "r": 0.1, "seed": 0}
@@ -67,6 +69,33 @@ def two_sided(env, states) -> np.ndarray:
     far = np.abs(candidates[..., 1] - states[:, None, 1]) >= env.distinct[1]
     side = candidates[..., 1] - env.goal_state[1]
     return np.any(members & far & (side > 0), axis=1) & np.any(members & far & (side < 0), axis=1)
+
+
+def chart_states(model, train: Trajectories, latents) -> np.ndarray:
+    """Where `model`'s latent chart places latents (m, n_z): the state of the training sample
+    (`train`, the model's training data) whose latent, the codebook entry or the encoder's, is
+    nearest (m, state_dim)."""
+    with torch.no_grad():
+        known = model.codebook.mean if model.decoder_only else model.embed(torch.as_tensor(train.obs.reshape(
+            -1, *model.obs_shape)))
+        nearest = torch.cdist(torch.as_tensor(latents, dtype=known.dtype), known).argmin(dim=1).numpy()
+    return train.states.reshape(-1, train.states.shape[-1])[nearest]
+
+
+def first_step_beliefs(env, model, train: Trajectories, trials: Trials) -> dict:
+    """What `model` believed at the first step of each of its closed-loop `trials` (tv.closed_loop's)
+    on the rod world `env`, its candidates and chosen latent placed by chart_states (`train`: its
+    training data): {"both_sides": the candidates lie on both sides of the goal along the rod
+    (each at least env.distinct from it), "knows_y": the chosen latent is placed within
+    TOLERANCE_MM of the true y, "towards": the first action along the rod points towards the
+    goal}, each (n,) bool."""
+    states, goal_y = trials.trajectory["states"][:, 0], env.goal_state[1]
+    latents = np.concatenate([trials.trajectory["candidates"][:, 0], trials.trajectory["latents"][:, 0, None]], axis=1)
+    placed_y = chart_states(model, train, latents.reshape(-1, latents.shape[-1]))[:, 1].reshape(latents.shape[:2])
+    beyond = env.distinct[1]
+    return {"both_sides": (placed_y[:, :-1] >= goal_y + beyond).any(1) & (placed_y[:, :-1] <= goal_y - beyond).any(1),
+            "knows_y": np.abs(placed_y[:, -1] - states[:, 1]) <= TOLERANCE_MM,
+            "towards": np.sign(trials.trajectory["actions"][:, 0, 1]) == np.sign(goal_y - states[:, 1])}
 
 
 # `python -m tvad_mini reproduce rod` (tvad_mini.reproduce): Tables 2 and 6.
