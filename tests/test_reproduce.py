@@ -146,6 +146,16 @@ def test_rod_tables_layout():
     assert "over the training seeds [0, 1]" in text and "| AE | 1.000e-03 | 2.000e-03 |" in text
 
 
+def test_rod_foretold_ranks_seeds_and_keeps_the_better_predictor_of_each_pair():
+    from tvad_mini.protocols.rod import foretold, foretold_table, table2_tables
+    seeds = [(1e-3, 2.0), (2e-3, 8.0), (3e-3, 4.0)]               # (10-step prediction error, pose error [mm])
+    vad = measured({seed: {("prediction", 10): p, ("pose", 20.0): np.array([e - 1, e + 1])} for seed, (p, e) in enumerate(seeds)})
+    # ranks (0, 1, 2) and (0, 2, 1): rho = 1 - 6 * 2 / (3 * 8); pairs keep seeds 0, 0 and 1
+    assert foretold(vad) == pytest.approx({"spearman": 0.5, "mean": 14 / 3, "kept": 4.0})
+    assert "| VAD (ours) | +0.5 | 4.7 | 4.0 |" in foretold_table({"vad": vad})
+    assert "foretell" not in table2_tables(fake_rod_results())             # two seeds: no ranking
+
+
 def test_quick_rod_run(tmp_path, capsys):
     """End to end with the seed-0 rod models (trained and cached on first use)."""
     assert main(["reproduce", "rod", "--quick", "--no-progress", "--jobs", "2", "--json", str(tmp_path / "rod.json")]) == 0

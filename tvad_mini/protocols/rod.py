@@ -181,6 +181,30 @@ def rod_table(results: dict, sensor: str, metric: str, paper: dict, fmt) -> str:
     return "\n".join(lines)
 
 
+def foretold(measured, horizon: int = HORIZONS[-1], diameter: float = DIAMETERS[0]) -> dict:
+    """Over one model's training seeds (a Measured of model_row): does held-out prediction
+    foretell control? The Spearman correlation of each seed's `horizon`-step prediction error
+    with its mean final pose error on the `diameter` rod ("spearman"), that mean over the seeds
+    ("mean", mm), and the mean over every pair of seeds of the one that predicts better ("kept",
+    mm): what keeping the better of two training runs by prediction would give."""
+    prediction = measured.values(("prediction", horizon), np.mean)[:, 0]
+    pose = measured.values(("pose", diameter), np.mean)[:, 0]
+    ranks = np.argsort(np.argsort(prediction)), np.argsort(np.argsort(pose))
+    first, second = np.triu_indices(len(pose), k=1)
+    kept = np.where(prediction[first] <= prediction[second], pose[first], pose[second])
+    return {"spearman": float(np.corrcoef(*ranks)[0, 1]), "mean": float(pose.mean()), "kept": float(kept.mean())}
+
+
+def foretold_table(methods: dict) -> str:
+    """{kind: Measured} of one sensor (three seeds or more) -> the table of `foretold`."""
+    lines = [f"| Method | Spearman ({HORIZONS[-1]}-step prediction, pose error) | mean pose error [mm] | "
+             "keeping the better predictor of two seeds [mm] |", "|---|---|---|---|"]
+    for kind, measured in methods.items():
+        row = foretold(measured)
+        lines.append(f"| {NAMES[kind]} | {row['spearman']:+.1f} | {row['mean']:.1f} | {row['kept']:.1f} |")
+    return "\n".join(lines)
+
+
 def table2_tables(results: dict) -> str:
     """`reproduce rod`: Tables 2 and 6, which pose differences are outside the noise, and the
     prediction errors, for each sensor."""
@@ -201,6 +225,9 @@ def table2_tables(results: dict) -> str:
                   error_table({kind: {"reconstruction": m.summary("reconstruction").median,
                                       **{h: m.summary(("prediction", h)).median for h in HORIZONS}}
                                for kind, m in methods.items()})]
+        if len(results["seeds"]) >= 3:
+            parts += [f"## Does held-out prediction foretell control? {sensor}, {DIAMETERS[0]:g} mm rod, over the seeds",
+                      foretold_table(methods)]
     return "\n\n".join(parts)
 
 
