@@ -49,8 +49,9 @@ class LatentTracker:
     reset(obs) starts the candidates by inference search (config.start_search()).
     update(action, obs) propagates them with (A, B) plus Gaussian noise (process_noise x the
     codebook's std; drawn once for the K candidates and shared by every trajectory, so that a
-    trajectory's track does not depend on the others in its batch), refines them against the new observation (up to update_steps Adam steps
-    at update_lr, stopping once converged by update_tol, see models.search.refine) and
+    trajectory's track does not depend on the others in its batch), refines them against the
+    new observation (up to update_steps Adam steps at update_lr, stopping once converged by
+    update_tol, see models.search.refine) and
     returns, per trajectory, the candidate whose rolled-back trajectory has the lowest summed
     BCE against every observation seen, or only the latest `window` ones (for a world that
     also moves by itself, unknown to the dynamics). For AE/E2C the latent is simply the

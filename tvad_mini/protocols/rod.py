@@ -10,6 +10,7 @@ import numpy as np
 import torch
 
 from ..control import LQR
+from ..data import Trajectories
 from ..envs import make_env
 from ..envs.rod import SENSORS
 from ..evaluate import HORIZONS, prediction_errors
@@ -21,7 +22,6 @@ from ..results import by_method, contrasts
 from ..settings import check_count
 from ..tables import NAMES, differences_table, error_table, sci, seeds_note, spread
 from ..tasks import Task
-from ..data import Trajectories
 from ..trials import Trials, control_trials
 
 TABLE2 = {"n_trials": 50, "steps": 20, "r": 0.1, "seed": 0}
