@@ -1,12 +1,13 @@
 """Experiment: would restarts chosen on held-out data rescue a training seed that failed?
 
 Run `python benchmarks/bench_restarts.py [RECIPE KIND SEED]` (default: moving_block vad 4, the
-seed whose VAD ends 1.09 cells from its goals). Trains restarts 1 and 2 of the recipe model with
-training seeds SEED + 1000 and SEED + 2000 beside the cached restart 0, and prints for each its
-held-out prediction errors on 100 validation trajectories of the training distribution (seed 2:
-neither the training nor the test trajectories) and, for information only, its control result
-(the moving block's Table 1 protocol, or the rod's Table 2 protocol). The restart to keep is the
-one of lowest held-out 1-step error with history; the control result never chooses.
+seed whose VAD ends LQR 1.11 cells from its goals in Table 1). Trains restarts 1 and 2 of the
+recipe model with training seeds SEED + 1000 and SEED + 2000 beside the cached restart 0, and
+prints for each its held-out prediction errors on 100 validation trajectories of the training
+distribution (seed 2: neither the training nor the test trajectories) and, for information only,
+its control result (the moving block's Table 1 protocol, or the rod's Table 2 protocol). The
+restart to keep is the one of lowest held-out 1-step error with history; the control result
+never chooses.
 """
 import sys
 import time
