@@ -97,13 +97,12 @@ def test_lesson_recipes_are_what_the_lessons_load():
 
 @pytest.fixture(scope="module")
 def cached_models():
-    """Train the models the lessons load (their recipes, the default seed) that $TVAD_CACHE
-    lacks, two at a time (2 cores), so the lessons only load them; with a fresh cache (the CI)
-    this trains them once for the whole run."""
-    from tvad_mini.recipes import RECIPES, cache_models
+    """The models the lessons load: shipped for the default seed 0; for another $TVAD_SEED (or
+    with TVAD_TRAIN=1) those that $TVAD_CACHE lacks train first, on every core, outside the
+    lessons' deadlines."""
+    from tvad_mini.recipes import RECIPES, prepare_models
     start = time.perf_counter()
-    trained = cache_models([(task, kind, None) for task in lesson_recipes(RECIPES) for kind in RECIPES[task]["models"]],
-                           jobs=2)
+    trained = prepare_models(lesson_recipes(RECIPES), progress=False)
     if trained:
         print(f"\n[browser] trained {len(trained)} uncached model(s) in {time.perf_counter() - start:.0f} s: "
               + ", ".join(Path(path).name for path in trained))

@@ -111,6 +111,7 @@ def test_tvad_seed_sets_the_default_training_seed(monkeypatch, tmp_path):
 def test_pretrained_interrupted_mid_training_leaves_the_cache_as_it_was(monkeypatch, tmp_path):
     from tvad_mini.recipes import pretrained
     monkeypatch.setenv("TVAD_CACHE", str(tmp_path))
+    monkeypatch.setenv("TVAD_TRAIN", "1")                 # not the shipped model
     path = cache_path("moving_block", "ae")
     path.write_bytes(b"a damaged cache file")             # pretrained will try to retrain over it
     calls = {"n": 0}
@@ -130,10 +131,11 @@ def test_pretrained_interrupted_mid_training_leaves_the_cache_as_it_was(monkeypa
 
 @pytest.fixture
 def instant_recipes(monkeypatch, tmp_path):
-    """pretrained with an empty cache in tmp_path, whose training makes untrained recipe models
-    at once; returns the list of the kinds it trained."""
+    """pretrained with an empty cache in tmp_path and local training (TVAD_TRAIN=1), which makes
+    untrained recipe models at once; returns the list of the kinds it trained."""
     from tvad_mini import recipes
     monkeypatch.setenv("TVAD_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setenv("TVAD_TRAIN", "1")
     trained = []
 
     def untrained(name, kind, seed, progress):
@@ -204,10 +206,22 @@ def test_two_callers_that_need_a_model_at_once_train_it_once(instant_recipes, mo
     assert [p.name for p in path.parent.iterdir()] == [path.name]                 # no lock file left
 
 
-def test_cache_models_trains_only_what_the_cache_lacks(instant_recipes):
-    from tvad_mini.recipes import cache_models
+def test_train_missing_trains_only_what_the_cache_lacks(instant_recipes):
+    from tvad_mini.recipes import train_missing
     todo = [("moving_block", "ae", None), ("moving_block", "vad", 1)]
-    assert cache_models(todo) == [str(cache_path("moving_block", "ae")), str(cache_path("moving_block", "vad", 1))]
-    assert cache_models(todo) == [] and instant_recipes == ["ae", "vad"]          # cached now: nothing trains
+    assert train_missing(todo, jobs=1) == [str(cache_path("moving_block", "ae")), str(cache_path("moving_block", "vad", 1))]
+    assert train_missing(todo) == [] and instant_recipes == ["ae", "vad"]          # cached now: nothing trains
     with pytest.raises(ValueError, match="jobs"):
-        cache_models(todo, jobs=0)
+        train_missing(todo, jobs=0)
+
+
+@pytest.mark.parametrize("name", ["moving_block", "rod_collar_bubbles"])
+@pytest.mark.parametrize("kind", ["ae", "e2c", "ad", "vad"])
+def test_every_world_trains_from_scratch_by_its_recipe(name, kind):
+    """The lessons load the shipped models, so CI trains here, from scratch, one recipe of each
+    world that has recipes (the cartpole's low levels are the rod's models) with all four kinds:
+    the recipes' own code path (train_recipe), on a short budget."""
+    from tvad_mini.recipes import matches, train_recipe
+    model = train_recipe(name, kind, seed=0, steps=150)
+    assert matches(model, name, kind, 0) is None and len(model.history["loss"]) == 150
+    assert np.mean(model.history["rec"][-10:]) < 0.85 * model.history["rec"][0]        # it learns

@@ -18,7 +18,7 @@ _EXPORTS = {
     "make_env": "envs",
     "prediction_errors": "evaluate",
     "SearchConfig": "models", "load_model": "models", "make_model": "models",
-    "pretrained": "recipes", "recipe_data": "recipes",
+    "pretrained": "recipes", "prepare_models": "recipes", "recipe_data": "recipes",
     "error_table": "tables",
     "LatentTracker": "tracking", "TrackerConfig": "tracking",
     "TrainConfig": "training", "train": "training",

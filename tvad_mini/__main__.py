@@ -83,6 +83,35 @@ def reproduce(args) -> int:
     return 0
 
 
+def check_models(args) -> None:
+    from .settings import check_count
+    check_count("--jobs", args.jobs, optional=True)
+
+
+def models(args) -> int:
+    """`build`: train every shipped model and write it; `check`: verify every shipped file."""
+    import time
+    from . import recipes
+    start = time.perf_counter()
+    if args.action == "build":
+        paths = recipes.build_shipped(args.jobs, progress=not args.no_progress)
+        for path in paths:
+            print(f"wrote {path} ({path.stat().st_size / 1e6:.2f} MB)")
+        print(f"{len(paths)} shipped models, {sum(p.stat().st_size for p in paths) / 1e6:.1f} MB, "
+              f"built in {time.perf_counter() - start:.0f} s")
+        return 0
+    report = recipes.check_shipped()
+    for name, (problem, seconds) in report.items():
+        print(f"ok  {name}  loaded in {seconds:.2f} s"
+              if problem is None else f"FAILED  {name}: {problem}")
+    failed = sum(problem is not None for problem, _ in report.values())
+    print(f"{len(report) - failed} of {len(report)} shipped models are current and load "
+          f"({time.perf_counter() - start:.1f} s)")
+    if failed:
+        print("run `python -m tvad_mini models build` to train and write the shipped models again")
+    return 1 if failed else 0
+
+
 def task_help() -> str:
     """Every task `reproduce` runs, with what it measures (imports the protocols: torch)."""
     from .protocols import tasks
@@ -106,12 +135,20 @@ def build_parser(argv=None) -> argparse.ArgumentParser:
     fig = commands.add_parser("figures", help="write the README's figures (computed, not drawn by hand)")
     fig.add_argument("--out", default=REPOSITORY / "docs", help="folder for the PNG files")
     fig.set_defaults(run=figures, validate=check_figures)
+    mod = commands.add_parser("models", help="the shipped reference models: build (train and write them) or check them")
+    mod.add_argument("action", choices=["build", "check"],
+                     help="build: train every recipe's seed-0 model (the local cache's copy where it holds one; "
+                          "TVAD_CACHE=$(mktemp -d) trains all from scratch) and write tvad_mini/weights/; "
+                          "check: every shipped file is current, undamaged and loads")
+    mod.add_argument("--jobs", type=int, default=None, help="build: models trained at once (default: every core)")
+    mod.add_argument("--no-progress", action="store_true", help="no progress bar")
+    mod.set_defaults(run=models, validate=check_models)
     rep = commands.add_parser("reproduce", help="measure the paper's tables on our simulations")
     asked = list(sys.argv[1:] if argv is None else argv)[:1] == ["reproduce"]
     rep.add_argument("task", help=task_help() if asked else "the table to measure (`reproduce --help` lists them)")
     rep.add_argument("--quick", action="store_true", help="a smoke run on one training seed ($TVAD_SEED, else 0) instead of "
                      "five: moving-block and latent-analysis train for a quarter of the steps (not the reference numbers); "
-                     "cartpole runs 5 trials of at most 50 steps")
+                     "rod runs 10 trials a rod instead of 50; cartpole runs 5 trials of at most 50 steps")
     rep.add_argument("--out", default=None, help="folder for the figures")
     rep.add_argument("--json", default=None, help="file for the numbers as JSON")
     rep.add_argument("--no-progress", action="store_true", help="no progress bars")

@@ -1,9 +1,11 @@
-"""Reference recipes and cached pretrained models: `pretrained(name, kind)`.
+"""Reference recipes and their trained models: `pretrained(name, kind)`.
 
 A recipe (each world declares its own, tvad_mini.envs.RECIPES) fixes the world, the data, each
-model's config and its training options. A trained model is cached under $TVAD_CACHE (else
-~/.cache/tvad_mini), in a file named by a hash of the recipe and the library version, so a
-changed recipe never reuses a stale model.
+model's config and its training options. Training seed 0 of every recipe and kind ships with
+the library (tvad_mini.shipped; `build_shipped`, `check_shipped`). Any other model is trained
+here and cached under $TVAD_CACHE (else ~/.cache/tvad_mini), in a file named by a hash of the
+recipe and the library version, so a changed recipe never reuses a stale model; models that are
+missing train on every core at once (`prepare_models`).
 
 `pretrained(name, kind, seed)`: the training seed, which also seeds the initial weights;
 without one, $TVAD_SEED (default 0), so that `TVAD_SEED=1` runs every lesson on seed-1 models.
@@ -12,9 +14,11 @@ Results depend on the seed (and on the CPU), so the course asserts only what hol
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
+import time
 import warnings
 from contextlib import contextmanager
 from pathlib import Path
@@ -24,6 +28,9 @@ try:
 except ImportError:      # Windows
     fcntl = None
 
+import numpy as np
+
+from . import shipped
 from .data import Trajectories, collect
 from .envs import RECIPES, make_env
 from .files import cache_dir
@@ -169,13 +176,67 @@ def training_lock(path: Path):
             lock.unlink(missing_ok=True)
 
 
-def pretrained(name: str, kind: str, seed: int | None = None, progress: bool = False) -> LatentModel:
+SOURCES = ("auto", "shipped", "train")
+
+
+def model_source(source: str | None) -> str:
+    """`source` checked, or for None "train" when $TVAD_TRAIN is 1, else "auto"."""
+    if source is None:
+        value = os.environ.get("TVAD_TRAIN", "").strip()
+        if value not in ("", "0", "1"):
+            raise ValueError(f"TVAD_TRAIN must be 1 (train locally) or 0 (use the shipped models), got {value!r}")
+        source = "train" if value == "1" else "auto"
+    if source not in SOURCES:
+        raise ValueError(f"source must be one of {SOURCES}, got {source!r}")
+    return source
+
+
+def shipped_spec(name: str, kind: str) -> dict:
+    """The recipe spec of the shipped model of recipe `name` and `kind` (training seed shipped.SEED)."""
+    return recipe(name, kind, shipped.SEED)
+
+
+@functools.lru_cache(maxsize=2)
+def training_obs(name: str) -> np.ndarray:
+    """The training observations (N, T+1, *obs_shape) of recipe `name`, read-only and computed
+    once per process for the last two recipes asked (every decoder-only model of a recipe
+    indexes them)."""
+    env, d = recipe_env(name), known(name)["data"]
+    obs = collect(env, d["train"]["n_traj"], d["train"]["horizon"], d["train"]["seed"], policy=d["policy"]).obs
+    obs.flags.writeable = False
+    return obs
+
+
+def load_shipped(name: str, kind: str, folder: Path | None = None) -> LatentModel:
+    """The shipped model of recipe `name` and `kind`, checked (shipped.read_shipped)."""
+    return shipped.read_shipped(shipped.shipped_path(name, kind, folder), shipped_spec(name, kind),
+                                lambda: training_obs(name))
+
+
+def pretrained(name: str, kind: str, seed: int | None = None, progress: bool = False,
+               source: str | None = None) -> LatentModel:
     """The model of `kind` trained by recipe `name` with training seed `seed` (default
-    $TVAD_SEED, else 0), from the cache when it is there; trained by train_recipe and cached
-    otherwise, with a warning naming the file when a cached one is damaged or is not this
-    recipe's model. A cache folder that cannot be written is refused before any training; a
-    process that finds another one training the same model waits for it and loads its file."""
-    seed = training_seed(seed)
+    $TVAD_SEED, else 0).
+
+    source "auto" (the default): for seed 0, the model that ships with the library when the
+    current recipe made it; otherwise (another seed, or a shipped file of an older recipe, with
+    a warning) the cached model, trained by train_recipe and cached when the cache lacks it or
+    holds a damaged one (with a warning naming the file). "train": never the shipped model, as
+    $TVAD_TRAIN=1 makes the default. "shipped": only the shipped model, a ValueError otherwise.
+    A cache folder that cannot be written is refused before any training; a process that finds
+    another one training the same model waits for it and loads its file."""
+    seed, source = training_seed(seed), model_source(source)
+    if source != "train":
+        if seed == shipped.SEED:
+            try:
+                return load_shipped(name, kind)
+            except (FileNotFoundError, ValueError) as err:
+                if source == "shipped":
+                    raise ValueError(f"no shipped model of recipe {name!r} ({kind}): {err}") from err
+                warnings.warn(f"{err}; using the local cache instead", stacklevel=2)
+        elif source == "shipped":
+            raise ValueError(f"only training seed {shipped.SEED} ships; seed {seed} is trained locally "
+                             f"(source='auto' or 'train')")
     path = cache_path(name, kind, seed)
     model, _ = cached_model(path, name, kind, seed)
     if model is not None:
@@ -193,16 +254,77 @@ def pretrained(name: str, kind: str, seed: int | None = None, progress: bool = F
     return model
 
 
-def cached_file(name: str, kind: str, seed: int | None = None, progress: bool = False) -> str:
-    """pretrained(name, kind, seed), for its side effect: the path of the cached model file."""
-    pretrained(name, kind, seed, progress)
+def at_hand(name: str, kind: str, seed: int | None, source: str) -> bool:
+    """Whether pretrained(name, kind, seed, source=source) finds its model without training."""
+    seed = training_seed(seed)
+    if source != "train" and seed == shipped.SEED and shipped.shipped_path(name, kind).exists():
+        return True
+    return cache_path(name, kind, seed).exists()
+
+
+def cached_file(name: str, kind: str, seed: int | None = None, source: str = "auto", progress: bool = False) -> str:
+    """pretrained(name, kind, seed, source=source), for its side effect: the cached file."""
+    pretrained(name, kind, seed, progress, source)
     return str(cache_path(name, kind, seed))
 
 
-def cache_models(todo: list, jobs: int = 1, progress: bool = False) -> list[str]:
-    """Train and cache every model of `todo` [(recipe, kind, seed or None)] that the cache lacks,
-    `jobs` at a time in worker processes of one torch thread each (the models are the same as
-    one at a time); returns the files written."""
-    check_count("jobs", jobs)
-    missing = [(name, kind, seed) for name, kind, seed in todo if not cache_path(name, kind, seed).exists()]
-    return run_jobs(cached_file, missing, jobs, "models", progress) if missing else []
+def train_missing(todo: list, jobs: int | None = None, progress: bool = True, source: str | None = None) -> list[str]:
+    """Train and cache every model of `todo` [(recipe, kind, seed or None)] that is neither
+    shipped (seed 0, unless `source` or $TVAD_TRAIN says "train") nor cached, `jobs` (default:
+    every core, os.cpu_count()) at a time in worker processes of one torch thread each, under
+    one progress bar (the models are the same as one at a time); returns the files written."""
+    source = model_source(source)
+    check_count("jobs", jobs, optional=True)
+    missing = [(name, kind, seed, source) for name, kind, seed in todo if not at_hand(name, kind, seed, source)]
+    jobs = min(os.cpu_count() or 1, max(1, len(missing))) if jobs is None else jobs
+    return run_jobs(cached_file, missing, jobs, "train models", progress) if missing else []
+
+
+def prepare_models(names, seed: int | None = None, jobs: int | None = None, progress: bool = True) -> list[str]:
+    """Make every model of the recipes `names` (a name or a list) at hand for pretrained():
+    nothing to do for the shipped seed 0; for another seed (default $TVAD_SEED, else 0) or with
+    $TVAD_TRAIN=1, the models the cache lacks train on every core (train_missing). Returns
+    the files trained."""
+    names = [names] if isinstance(names, str) else list(names)
+    return train_missing([(name, kind, seed) for name in names for kind in known(name)["models"]], jobs, progress)
+
+
+def shipped_models() -> list[tuple[str, str]]:
+    """Every (recipe, kind) whose training-seed-0 model ships with the library: all of them."""
+    return [(name, kind) for name in RECIPES for kind in RECIPES[name]["models"]]
+
+
+def build_shipped(jobs: int | None = None, progress: bool = True, folder: Path | None = None) -> list[Path]:
+    """Train every shipped model by its recipe (source "train": from the local cache where it
+    holds the recipe's model, which is the same model, else trained, `jobs` at a time), write
+    them to `folder` and remove the files of recipes that are gone; returns the files written."""
+    todo = shipped_models()
+    shipped.shipped_folder(folder).mkdir(parents=True, exist_ok=True)
+    train_missing([(name, kind, shipped.SEED) for name, kind in todo], jobs, progress, source="train")
+    written = []
+    for name, kind in todo:
+        path = shipped.shipped_path(name, kind, folder)
+        shipped.write_shipped(pretrained(name, kind, shipped.SEED, source="train"), shipped_spec(name, kind), path)
+        written.append(path)
+    for stale in set(shipped.shipped_folder(folder).glob("*.pt")) - set(written):
+        stale.unlink()
+    return written
+
+
+def check_shipped(folder: Path | None = None) -> dict[str, tuple[str | None, float]]:
+    """{file name: (None when it loads and is current, else what is wrong; seconds its load
+    took)} for every shipped model, and every file in `folder` that no recipe makes."""
+    report = {}
+    for name, kind in shipped_models():
+        path, start, problem = shipped.shipped_path(name, kind, folder), time.perf_counter(), None
+        try:
+            load_shipped(name, kind, folder)
+        except FileNotFoundError:
+            problem = "missing (`python -m tvad_mini models build` writes it)"
+        except ValueError as err:
+            problem = str(err)
+        report[path.name] = (problem, time.perf_counter() - start)
+    expected = {shipped.shipped_path(name, kind, folder) for name, kind in shipped_models()}
+    for extra in sorted(set(shipped.shipped_folder(folder).glob("*.pt")) - expected):
+        report[extra.name] = ("no recipe makes this file", 0.0)
+    return report

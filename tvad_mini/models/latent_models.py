@@ -91,12 +91,16 @@ class LatentModel(nn.Module):
         """obs (B, *obs_shape) -> latent (B, n_z), without gradient."""
         raise NotImplementedError
 
+    def payload(self) -> dict:
+        """What a model file holds (models.storage): kind, world, config, weights (codebook
+        included) and training history."""
+        return {"kind": self.kind, "world": self.world.as_dict(), "config": self.config.as_dict(),
+                "state_dict": self.state_dict(),
+                "history": {name: [float(v) for v in values] for name, values in self.history.items()}}
+
     def save(self, path) -> None:
-        """Write kind, world, config, weights (codebook included) and training history to a
-        model file (models.storage), atomically."""
-        write_payload({"kind": self.kind, "world": self.world.as_dict(), "config": self.config.as_dict(),
-                       "state_dict": self.state_dict(),
-                       "history": {name: [float(v) for v in values] for name, values in self.history.items()}}, path)
+        """Write the model's payload to a model file, atomically."""
+        write_payload(self.payload(), path)
 
     def extra_repr(self) -> str:
         return f"kind={self.kind!r}, env={self.env_name!r}, latent_dim={self.latent_dim}"
@@ -235,15 +239,28 @@ def make_model(kind: str, env, **config) -> LatentModel:
 
 def load_model(path) -> LatentModel:
     """Rebuild the model saved at `path`: same kind, world, config, weights and history.
-    FileNotFoundError for a missing file, ValueError for a foreign or damaged one."""
-    payload = read_payload(path)
+    FileNotFoundError for a missing file, ValueError for a foreign or damaged one (and for a
+    shipped file, whose codebook observations come from its recipe: tv.pretrained loads it)."""
+    return model_from_payload(read_payload(path), path)
+
+
+def model_from_payload(payload: dict, path, codebook_obs: torch.Tensor | None = None) -> LatentModel:
+    """The model of a checked payload (models.storage.read_payload) read from `path`; a
+    decoder-only payload stored without its codebook's observations takes `codebook_obs`
+    (C, *obs_shape). ValueError naming `path` when the payload does not make a model."""
+    state = dict(payload["state_dict"])
+    if codebook_obs is not None:
+        state["codebook.obs"] = codebook_obs
+    if "codebook.mean" in state and "codebook.obs" not in state:
+        raise ValueError(f"{path} is a shipped model without its codebook's training observations: "
+                         f"load it with tv.pretrained(recipe, kind)")
     try:
         model = build_model(payload["kind"], WorldSpec.from_dict(payload["world"]), **payload["config"])
-        state = payload["state_dict"]
         if model.decoder_only and "codebook.mean" in state:
             model.attach_stored(state["codebook.mean"], state["codebook.obs"])
         model.load_state_dict(state)
-        model.history = {str(name): [float(v) for v in values] for name, values in payload.get("history", {}).items()}
+        model.history = {str(name): [float(v) for v in (values.tolist() if torch.is_tensor(values) else values)]
+                         for name, values in payload.get("history", {}).items()}
     except (KeyError, RuntimeError, TypeError, ValueError) as err:
         raise ValueError(f"{path} holds a damaged tvad_mini model: {err}") from err
     return model.eval()

@@ -4,7 +4,8 @@ with weights_only=True.
 {"format": FORMAT, "version": VERSION, "kind", "world" (WorldSpec.as_dict), "config",
 "state_dict", "history", "checksum"}: the checksum is a SHA-256 of what changes the model's
 behaviour: its kind, world (the action box included) and config, and every tensor's name,
-dtype, shape and bytes (torch's zip reader does not notice damaged tensor bytes).
+dtype, shape and bytes (torch's zip reader does not notice damaged tensor bytes). A model that
+ships with the library (tvad_mini.shipped) also has a "shipped" entry, which the checksum covers.
 """
 from __future__ import annotations
 
@@ -17,12 +18,14 @@ from ..files import atomic_write
 
 FORMAT, VERSION = "tvad_mini.model", 3
 BEHAVIOUR = ("kind", "world", "config")       # the payload's entries, besides the tensors, that the checksum covers
+SHIPPED = "shipped"                           # ... and this one, where a file has it
 
 
 def checksum(payload: dict) -> str:
-    """SHA-256 (hex) of a payload's BEHAVIOUR entries (as sorted JSON) and its state dict's
-    tensors, in key order."""
-    digest = hashlib.sha256(json.dumps([payload.get(key) for key in BEHAVIOUR], sort_keys=True).encode())
+    """SHA-256 (hex) of a payload's BEHAVIOUR entries and SHIPPED entry if any (as sorted JSON)
+    and its state dict's tensors, in key order."""
+    entries = [payload.get(key) for key in BEHAVIOUR] + ([payload[SHIPPED]] if SHIPPED in payload else [])
+    digest = hashlib.sha256(json.dumps(entries, sort_keys=True).encode())
     state = payload["state_dict"]
     for name in sorted(state):
         tensor = state[name].detach().cpu().contiguous()
