@@ -57,6 +57,22 @@ def test_load_rejects_foreign_files(tmp_path):
         tv.Trajectories.load(junk)
 
 
+def test_load_names_a_file_damaged_mid_file(env, tmp_path):
+    """64 random bytes anywhere (the header, compressed data, the zip directory): a ValueError
+    naming the file, never the parser's own error (the header tokenizer's TokenError, zlib's
+    error). 300 such damages gave BadZipFile 173, zlib.error 119, UnicodeDecodeError 4, TokenError 4."""
+    clean = tmp_path / "d.npz"
+    tv.collect(env, 10, 5, seed=0).save(clean)
+    rng, path = np.random.default_rng(0), tmp_path / "damaged.npz"
+    for _ in range(100):
+        raw = bytearray(clean.read_bytes())
+        at = int(rng.integers(0, len(raw) - 64))
+        raw[at:at + 64] = rng.bytes(64)
+        path.write_bytes(bytes(raw))
+        with pytest.raises(ValueError, match=f"{path} is not a readable Trajectories file"):
+            tv.Trajectories.load(path)
+
+
 def test_mismatched_arrays_are_refused():
     with pytest.raises(ValueError, match="Trajectories needs"):
         tv.Trajectories(np.zeros((2, 5, 2)), np.zeros((2, 5, 8, 12)), np.zeros((2, 5, 2)))

@@ -1,8 +1,6 @@
 """Random-action trajectories of a world, and their storage as .npz files."""
 from __future__ import annotations
 
-import zipfile
-import zlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -71,8 +69,8 @@ class Trajectories:
                 arrays = {name: f[name] for name in f.files}
         except FileNotFoundError:
             raise
-        except (OSError, EOFError, ValueError, SyntaxError, zipfile.BadZipFile, zlib.error) as err:
-            raise ValueError(f"{path} is not a readable Trajectories file: {err}") from err
+        except Exception as err:      # zip, zlib, and the header parser's errors (a TokenError, too) all mean "damaged"
+            raise ValueError(f"{path} is not a readable Trajectories file: {type(err).__name__}: {err}") from err
         missing = {"states", "obs", "actions"} - set(arrays)
         if missing:
             raise ValueError(f"{path} is not a Trajectories file: missing {sorted(missing)}")
