@@ -89,3 +89,8 @@ def test_in_bounds_actions_never_hit_a_wall(env):
     np.testing.assert_array_equal(env.step(states, actions), states + actions)        # nothing clipped
     corner = env.sample_actions_in_bounds(np.zeros((2000, 2)), np.random.default_rng(1))
     assert set(np.unique(corner[:, 0])) == {0, 1, 2, 3}                                # every allowed move, uniformly
+
+
+def test_goal_state_is_one_of_the_protocols_goals(env):
+    """Like the rod's and the cartpole's: one goal of the kind the protocol draws (unaliased)."""
+    assert env.goal_state.shape == (2,) and any((env.unaliased_states() == env.goal_state).all(axis=1))

@@ -167,7 +167,7 @@ def test_quick_rod_run(tmp_path, capsys):
     for sensor in ("bubbles", "gelslim"):
         for kind, method in numbers["methods"][sensor].items():
             run, stats = method["per_seed"]["0"], method["summary"]["pose 20"]
-            assert len(run["pose 20"]) == 50 and stats["median"] == stats["mean"] == pytest.approx(np.mean(run["pose 20"]))
+            assert len(run["pose 20"]) == 10 and stats["median"] == stats["mean"] == pytest.approx(np.mean(run["pose 20"]))
             assert stats["low"] <= stats["mean"] <= stats["high"]
             assert all(min(run[f"pose {d}"]) >= 0 for d in (20, 15, 30)) and run["prediction 10"][0] > 0
 

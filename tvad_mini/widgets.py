@@ -14,6 +14,7 @@ from . import aliasing, ideal, viz
 from .arrays import as_array
 from .analysis import NOISE_LEVELS, noise_sensitivity
 from .envs import Env, make_env
+from .data import Trajectories
 from .envs.moving_block import MovingBlock
 from .protocols import moving_block, rod
 from .protocols.cartpole import check_world
@@ -107,8 +108,10 @@ def controlled_trial(env: MovingBlock, model, start, goal, q1: float = 1.0, q2: 
     return {**result.trajectory, "error": float(result.errors[0])}
 
 
-def control_explorer(env: MovingBlock, model, start=(15, 5), goal=(5, 0)) -> W.Widget:
-    """Pick a start and a goal, tune Q and R, and step through the controlled trajectory."""
+def control_explorer(env: MovingBlock, model, start=(15, 5), goal=None) -> W.Widget:
+    """Pick a start and a goal (default env.goal_state), tune Q and R, and step through the
+    controlled trajectory."""
+    goal = env.goal_state if goal is None else goal
     high = env.state_high
     sx, sy = W.IntSlider(start[0], 0, int(high[0]), description="start x"), W.IntSlider(start[1], 0, int(high[1]), description="start y")
     gx, gy = W.IntSlider(goal[0], 0, int(high[0]), description="goal x"), W.IntSlider(goal[1], 0, int(high[1]), description="goal y")
@@ -145,6 +148,8 @@ def tracked_trajectory(model, data, index: int, tracker: TrackerConfig = TRACKER
     """Track trajectory `index` of `data` with a LatentTracker (configured by `tracker`) and
     record, per time t: candidates (T+1, K, n_z), chosen latents (T+1, n_z), and the decoded
     prediction of x_{t+1} from the chosen latent and u_t, (T, *obs_shape)."""
+    if not isinstance(data, Trajectories):
+        raise ValueError(f"data must be a tv.Trajectories (tv.collect or tv.recipe_data), got {type(data).__name__}")
     check_count("index", index, minimum=0)
     if index >= data.n_traj:
         raise ValueError(f"index must be below the number of trajectories, {data.n_traj}, got {index}")
@@ -186,10 +191,19 @@ def noise_explorer(models: dict, n_entries: int = 300, seed: int = 0) -> W.Widge
     return W.VBox([level, view])
 
 
+def rod_world(worlds: dict, sensor: str):
+    """worlds[sensor], checked: a rod world (make_env('rod', sensor=...)); else a ValueError."""
+    non_empty(worlds, "worlds", "rod world ({sensor: make_env('rod', sensor=...)})")
+    if sensor not in worlds:
+        raise ValueError(f"sensor must be one of the worlds' keys {list(worlds)}, got {sensor!r}")
+    rod.check_world(worlds[sensor], f"worlds[{sensor!r}]")
+    return worlds[sensor]
+
+
 def rod_pose(worlds: dict, sensor: str, x: float, y: float, theta: float):
     """The rod scene at (x, y, theta) with the poses that share its imprint outlined, and both
     fingers' imprints. Returns (figure, sharing poses (m, 3))."""
-    env, state = worlds[sensor], np.array([x, y, theta])
+    env, state = rod_world(worlds, sensor), np.array([x, y, theta])
     others = aliasing.sharing_poses(env, state)
     fig, axes = plt.subplots(1, 3, figsize=(10, 3.6), width_ratios=(1.3, 1, 1))
     env.draw(state, ax=axes[0], others=others)

@@ -31,7 +31,8 @@ class Env:
     (each (dim,)), the aliasing scales `distinct` and `scan_step` (each (state_dim,): two
     states this far apart in one coordinate are different; the aliasing scan's grid), and
     `check_states`, `sample_states`, `sample_actions_in_bounds`, `observe`, `step`,
-    `pose_error`, `goal_states` (the goals of the world's control protocol), `class_candidates`
+    `pose_error`, `goal_states` (the goals of the world's control protocol), `goal_state` (one
+    such goal, (state_dim,): the rod's and cartpole's only one), `class_candidates`
     (the states an observation's class is looked up among) and `draw` (the scene at a state, on
     matplotlib axes). `settings` holds the keyword arguments the world
     was made with (make_env(name, **settings) makes it again).
@@ -47,6 +48,7 @@ class Env:
     state_high: np.ndarray
     distinct: np.ndarray
     scan_step: np.ndarray
+    goal_state: np.ndarray
     discrete: bool = False
 
     @property

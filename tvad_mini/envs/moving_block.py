@@ -28,6 +28,7 @@ class MovingBlock(Env):
     state_high = np.array([grid - block_width, grid - block_height])      # (17, 8)
     distinct = np.array([1, 1])                # states a cell apart are different
     scan_step = np.array([1, 1])               # the aliasing scan visits every cell
+    goal_state = np.array([5, 0])              # one unaliased goal (Table 1 draws its goals among the unaliased)
 
     def __init__(self, window: str = "centre"):
         if not isinstance(window, str) or window not in self.WINDOWS:

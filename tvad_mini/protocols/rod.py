@@ -12,7 +12,7 @@ import torch
 from ..control import LQR
 from ..data import Trajectories
 from ..envs import make_env
-from ..envs.rod import SENSORS
+from ..envs.rod import SENSORS, RodGrasp
 from ..evaluate import HORIZONS, prediction_errors
 from ..ideal import alike, ideal_control_trials
 from ..models.latent_models import KINDS
@@ -24,7 +24,16 @@ from ..tables import NAMES, differences_table, error_table, sci, seeds_note, spr
 from ..tasks import Task
 from ..trials import Trials, control_trials
 
+
+def check_world(env, name: str = "env") -> None:
+    """ValueError naming `name` unless `env` is a rod world."""
+    if not isinstance(env, RodGrasp):
+        raise ValueError(f"{name} must be a rod world (make_env('rod', sensor=...)), "
+                         f"got the {getattr(env, 'name', type(env).__name__)} world")
+
+
 TABLE2 = {"n_trials": 50, "steps": 20, "r": 0.1, "seed": 0}
+TABLE2_QUICK = {**TABLE2, "n_trials": 10}      # `reproduce rod --quick`: a smoke run, not the protocol
 TOLERANCE_MM = 5.0                  # a trial that ends within this of the goal reached it
 
 
@@ -103,23 +112,24 @@ DIAMETERS = (20.0, 15.0, 30.0)          # mm: the training rod, then the two uns
 TEST_TRAJECTORIES = 100                 # of the 500 test trajectories, for the prediction errors
 
 
-def model_row(model, sensor: str, test) -> dict:
+def model_row(model, sensor: str, test, control: dict = TABLE2) -> dict:
     """One trained model's numbers: prediction errors on `test`, and on every rod each trial's
-    final pose error (("pose", diameter), mm) and imprint error (("imprint", diameter))."""
+    (`control`'s trials, Table 2's protocol by default) final pose error (("pose", diameter),
+    mm) and imprint error (("imprint", diameter))."""
     errors = prediction_errors(model, test)
     row = {"reconstruction": errors["reconstruction"], **{("prediction", h): errors[h] for h in HORIZONS}}
     for diameter in DIAMETERS:
         env = make_env("rod", sensor=sensor, rod_diameter_mm=diameter)
-        trials = lqr_trials(env, model, **TABLE2)
+        trials = lqr_trials(env, model, **control)
         row[("pose", diameter)], row[("imprint", diameter)] = trials.errors, imprint_errors(env, trials)
     return row
 
 
-def table2_job(sensor: str, kind: str, seed: int, progress: bool = False) -> dict:
-    """One model of the rod tables: trained (or loaded from the cache) and measured."""
+def table2_job(sensor: str, kind: str, seed: int, quick: bool, progress: bool = False) -> dict:
+    """One model of the rod tables: trained (or loaded) and measured (TABLE2_QUICK's trials with `quick`)."""
     _, test = recipe_data(f"rod_{sensor}")
     model = pretrained(f"rod_{sensor}", kind, seed=seed, progress=progress)
-    return model_row(model, sensor, test[:TEST_TRAJECTORIES])
+    return model_row(model, sensor, test[:TEST_TRAJECTORIES], TABLE2_QUICK if quick else TABLE2)
 
 
 def table2(quick: bool = False, progress: bool = True, jobs: int = 1) -> dict:
@@ -130,9 +140,9 @@ def table2(quick: bool = False, progress: bool = True, jobs: int = 1) -> dict:
     check_count("jobs", jobs)
     start = time.perf_counter()
     seeds = training_seeds(quick)
-    todo = [(sensor, kind, seed) for seed in seeds for sensor in SENSORS for kind in KINDS]   # first seed first
-    methods = by_method(todo, run_jobs(table2_job, todo, jobs, "Tables 2 and 6", progress))
-    return {"task": "rod", "quick": quick, "seeds": list(seeds), "control": TABLE2, "diameters": list(DIAMETERS),
+    todo = [(sensor, kind, seed, quick) for seed in seeds for sensor in SENSORS for kind in KINDS]   # first seed first
+    methods = by_method([job[:3] for job in todo], run_jobs(table2_job, todo, jobs, "Tables 2 and 6", progress))
+    return {"task": "rod", "quick": quick, "seeds": list(seeds), "control": TABLE2_QUICK if quick else TABLE2, "diameters": list(DIAMETERS),
             "methods": methods, "seconds": time.perf_counter() - start,
             "differences": {sensor: contrasts(rows, [("pose", d) for d in DIAMETERS]) for sensor, rows in methods.items()}}
 
