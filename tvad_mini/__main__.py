@@ -73,13 +73,13 @@ def figures(args) -> int:
 
 def check_reproduce(args) -> None:
     from .reproduce import check_run
-    check_run(args.task, args.out, args.json, args.jobs)
+    check_run(args.task, args.out, args.json, args.jobs, args.quick, args.docs)
 
 
 def reproduce(args) -> int:
     """Measure one of the paper's tables on our simulations."""
     from .reproduce import run
-    run(args.task, args.quick, args.out, args.json, progress=not args.no_progress, jobs=args.jobs)
+    run(args.task, args.quick, args.out, args.json, progress=not args.no_progress, jobs=args.jobs, docs=args.docs)
     return 0
 
 
@@ -151,6 +151,8 @@ def build_parser(argv=None) -> argparse.ArgumentParser:
                      "rod runs 10 trials a rod instead of 50; cartpole runs 5 trials of at most 50 steps")
     rep.add_argument("--out", default=None, help="folder for the figures")
     rep.add_argument("--json", default=None, help="file for the numbers as JSON")
+    rep.add_argument("--docs", default=None, help="folder for the task's results page (docs/results: the page "
+                     "<task>.md and its figures, with the command, the machine and a stamp of the code; not with --quick)")
     rep.add_argument("--no-progress", action="store_true", help="no progress bars")
     rep.add_argument("--jobs", type=int, default=1,
                      help="moving-block, rod, cartpole: train and measure this many models at once, one process and torch thread each "

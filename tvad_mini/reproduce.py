@@ -10,6 +10,7 @@ import matplotlib
 from .files import atomic_write
 from .protocols import tasks
 from .results import public
+from .results_pages import write_page
 from .settings import check_count
 
 
@@ -26,7 +27,7 @@ def check_outputs(out, json_path) -> None:
             raise ValueError(f"--json: the folder {path.parent} of {json_path} does not exist")
 
 
-def check_run(task: str, out, json_path, jobs: int) -> None:
+def check_run(task: str, out, json_path, jobs: int, quick: bool = False, docs=None) -> None:
     """ValueError naming the argument when `run` could not do what it is asked."""
     known = tasks()
     if task not in known:
@@ -36,13 +37,19 @@ def check_run(task: str, out, json_path, jobs: int) -> None:
         raise ValueError(f"jobs: task {task!r} runs in one process; only "
                          f"{sorted(name for name, t in known.items() if t.parallel)} take jobs > 1")
     check_outputs(out, json_path)
+    if docs is not None:
+        if quick:
+            raise ValueError("--docs writes the results page of the full protocol: leave out --quick")
+        if Path(docs).exists() and not Path(docs).is_dir():
+            raise ValueError(f"--docs must be a folder for the results pages, but {docs} is a file")
 
 
-def run(task: str, quick: bool, out, json_path, progress: bool = True, jobs: int = 1) -> dict:
-    """Run a task, print its tables, write figures to `out` and the numbers to `json_path`;
-    `jobs` > 1 (tasks that train many models) runs that many models at once. Every argument is
-    checked before any work starts (check_run)."""
-    check_run(task, out, json_path, jobs)
+def run(task: str, quick: bool, out, json_path, progress: bool = True, jobs: int = 1, docs=None) -> dict:
+    """Run a task, print its tables, write figures to `out`, the numbers to `json_path` and
+    its results page (results_pages) to the folder `docs`; `jobs` > 1 (tasks that train many
+    models) runs that many models at once. Every argument is checked before any work starts
+    (check_run)."""
+    check_run(task, out, json_path, jobs, quick, docs)
     chosen = tasks()[task]
     results = chosen.measure(quick=quick, progress=progress, **({"jobs": jobs} if chosen.parallel else {}))
     print(chosen.tables(results))
@@ -56,5 +63,7 @@ def run(task: str, quick: bool, out, json_path, progress: bool = True, jobs: int
         with atomic_write(json_path, "w") as file:
             json.dump(public(results), file, indent=2)
         print(f"wrote {json_path}")
+    if docs is not None:
+        print(f"wrote {write_page(task, chosen, results, docs, jobs)}")
     print(f"took {results['seconds']:.0f} s")
     return results
