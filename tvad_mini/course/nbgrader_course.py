@@ -1,7 +1,7 @@
 """An nbgrader course folder for the problem sets (`python -m tvad_mini course DIR`).
 
-nbgrader itself is not needed here: it comes with `instructor.txt`, and the README's section for
-instructors gives the nbgrader commands that release, autograde and return the sets.
+nbgrader itself is not needed here: it comes with `instructor.txt`, and docs/instructors.md
+gives the nbgrader commands that release, autograde and return the sets.
 """
 from __future__ import annotations
 

@@ -361,7 +361,7 @@ ROD_DATA = {"train": {"n_traj": 500, "horizon": 10, "seed": 0}, "test": {"n_traj
 # - Failures are the starts far off in x and theta: the pose runs into the box at y = 50 or
 #   -20, where the world stops it and the linear latent model no longer holds.
 # - `reproduce rod` with this recipe (seeds 0, 1, 2; 50 starts from seed 0), 20 mm rod: VAD 2.8,
-#   2.6, 5.0 mm (bubbles) and 16.3, 6.6, 64.7 (gelslim); see README for every model and rod.
+#   2.6, 5.0 mm (bubbles) and 16.3, 6.6, 64.7 (gelslim); see docs/results for every model and rod.
 ROD_TRAIN = {"steps": 3000, "lr": 1e-2, "codebook_lr": 0.1, "w_rec": 3.0, "w_cons": 3.0, "batch_size": 256,
              "rollout_steps": 3}
 ROD_MODELS = {
