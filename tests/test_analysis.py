@@ -1,6 +1,7 @@
 """Tests of tvad_mini.analysis: topology scores, noise sensitivity (Table 5), embedding cost (Table 4)."""
 import numpy as np
 import pytest
+import torch
 
 import tvad_mini as tv
 from tvad_mini import analysis as an
@@ -143,3 +144,40 @@ def test_embedding_cost_and_table4(models, data):
         an.embedding_cost(models, obs, batch_sizes=(3,))
     with pytest.raises(ValueError, match="batch_sizes"):
         an.embedding_cost(models, obs, batch_sizes=(0,))
+
+
+def chart_of(latents, n_u):
+    """A stand-in for a decoder-only model whose codebook holds `latents` (C, n_z)."""
+    from types import SimpleNamespace
+    return SimpleNamespace(decoder_only=True, codebook=SimpleNamespace(mean=torch.as_tensor(latents, dtype=torch.float32)),
+                           B=torch.ones(latents.shape[1], n_u))
+
+
+def test_affine_r2():
+    from tvad_mini.analysis import affine_r2
+    rng = np.random.default_rng(0)
+    z = rng.normal(size=(200, 3))
+    assert affine_r2(z, 2 * z[:, 0] - z[:, 2] + 5) == pytest.approx(1.0)
+    assert affine_r2(z, rng.normal(size=200)) < 0.05
+    assert np.isnan(affine_r2(z, np.ones(200))) and np.isnan(affine_r2(z[:4], z[:4, 0]))
+
+
+def test_the_chart_measure_finds_a_chart_that_drops_the_rods_axis():
+    """A chart that is the pose carries every coordinate; one that holds x and theta but not y
+    (what the learned rod charts do) fails on y, also where the imprint shows y."""
+    from tvad_mini.analysis import chart_measure, shown
+    env = tv.make_env("rod", sensor="bubbles")
+    data = tv.collect(env, 60, 5, seed=3)
+    states = data.states.reshape(-1, 3)
+    seen = shown(env, states)
+    true = chart_measure(chart_of(states, 3), data, seen)
+    assert all(true[j][part] == pytest.approx(1.0) for j in range(3) for part in ("all", "shown", "trajectories"))
+    assert true[0]["entries_shown"] == true[2]["entries_shown"] == 1.0 and 0 < true[1]["entries_shown"] < 1
+    assert np.isnan(true[0]["change"]) and true[1]["change"] == pytest.approx(1.0)     # x is never hidden
+    rng = np.random.default_rng(0)
+    no_y = np.column_stack([states[:, 0], states[:, 2], rng.normal(size=len(states))])
+    dropped = chart_measure(chart_of(no_y, 3), data, seen)
+    assert dropped[0]["all"] == pytest.approx(1.0) and dropped[1]["trajectories"] < 0.2 and dropped[1]["change"] < 0.2
+    assert dropped["B_columns"] == pytest.approx([np.sqrt(3)] * 3)
+    with pytest.raises(ValueError, match="seen must have the states' shape"):
+        chart_measure(chart_of(states, 3), data, seen[:, :2])
