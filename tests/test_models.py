@@ -233,3 +233,17 @@ def test_load_refuses_changed_metadata(tmp_path, trained):
         with pytest.raises(ValueError, match="checksum"):
             load_model(tmp_path / f"{key}.pt")
     assert load_model(tmp_path / "good.pt").kind == "ae"
+
+
+def test_inverse_dynamics_reads_the_action_back_from_the_latents_move(env):
+    """Zero where z' = A z + B u; a B column of zero cannot be met by a latent that does not move."""
+    from tvad_mini.models.loss import inverse_dynamics
+    model = make_model("ad", env, hidden=16)
+    half = torch.as_tensor((model.action_high - model.action_low) / 2, dtype=torch.float32)
+    u = half * torch.tensor([[0.5, -1.0], [1.0, 0.25]])
+    z = torch.randn(2, 2)
+    with torch.no_grad():
+        model.dynamics.A.copy_(torch.tensor([[1.0, 0.2], [0.0, 0.9]]))
+        assert inverse_dynamics(model, z, model.dynamics(z, u), u).item() == pytest.approx(0.0, abs=1e-9)
+        # (0.5^2 + 1 + 1 + 0.25^2) / 2 in half-widths: a latent that ignores the action reads back nothing
+        assert inverse_dynamics(model, z, z @ model.A.T, u).item() == pytest.approx(1.15625)

@@ -33,6 +33,7 @@ class TrainConfig(Settings):
     w_pred: float = real(1.0, minimum=0.0)
     w_cons: float = real(1.0, minimum=0.0)
     w_reg: float = real(1e-3, minimum=0.0)
+    w_inv: float = real(0.0, minimum=0.0)            # inverse dynamics (models.loss.inverse_dynamics)
     n_samples: int = count(1)                         # M reparameterised samples (E2C/VAD)
     rollout_steps: int = count(1)                     # k: prediction loss on k-step rollouts of (A, B)
 

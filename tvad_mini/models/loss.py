@@ -4,6 +4,10 @@ rec, pred: BCE (negative Bernoulli log-likelihood, summed over pixels) of the de
 latent against x_t and x_{t+1..t+k}; M reparameterised samples for the variational models.
 cons: KL(q_hat_{t+1} || q_{t+1}) (variational) or the MSE of A z_t + B u_t to z_{t+1}.
 reg: KL(q || N(0, I)) (variational) or the L2 norm of z, for both t and t+1.
+inv: the action read back from the latent's move, B^+ (z_{t+1} - A z_t) with the latents'
+means, against u_t, squared in units of the action box's half-width (not in the paper). The
+latent must move with every action, even where the observation does not change; cons alone
+is met by a B column of zero.
 Every term is averaged over the batch (and the samples and rollout steps).
 """
 from __future__ import annotations
@@ -11,7 +15,7 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
-TERMS = ("rec", "pred", "cons", "reg")
+TERMS = ("rec", "pred", "cons", "reg", "inv")
 
 
 def bce(logits: torch.Tensor, target: torch.Tensor, obs_ndim: int) -> torch.Tensor:
@@ -47,9 +51,17 @@ def loss_terms(model, obs: torch.Tensor, actions: torch.Tensor, index: torch.Ten
     index (B, k+1) codebook entries of those states. Returns {term: scalar tensor}.
     """
     mean, log_var = model.posterior(obs[:, :2], index[:, :2])   # (B, 2, n_z) each
-    if model.variational:
-        return variational_terms(model, obs, actions, mean, log_var, n_samples)
-    return deterministic_terms(model, obs, actions, mean)
+    terms = (variational_terms(model, obs, actions, mean, log_var, n_samples) if model.variational
+             else deterministic_terms(model, obs, actions, mean))
+    return {**terms, "inv": inverse_dynamics(model, mean[:, 0], mean[:, 1], actions[:, 0])}
+
+
+def inverse_dynamics(model, z_t: torch.Tensor, z_next: torch.Tensor, u_t: torch.Tensor) -> torch.Tensor:
+    """Mean squared error of B^+ (z_{t+1} - A z_t) to u_t (B, n_u), per action dimension in
+    units of the action box's half-width; z_t, z_next (B, n_z)."""
+    half_width = torch.as_tensor((model.action_high - model.action_low) / 2, dtype=torch.float32)
+    read = (z_next - z_t @ model.A.T) @ torch.linalg.pinv(model.B).T
+    return ((read - u_t) / half_width).square().sum(-1).mean()
 
 
 def deterministic_terms(model, obs, actions, z) -> dict:
