@@ -181,3 +181,32 @@ def test_the_chart_measure_finds_a_chart_that_drops_the_rods_axis():
     assert dropped["B_columns"] == pytest.approx([np.sqrt(3)] * 3)
     with pytest.raises(ValueError, match="seen must have the states' shape"):
         chart_measure(chart_of(states, 3), data, seen[:, :2])
+
+
+def test_chart_metrics_name_each_part():
+    from tvad_mini.analysis import chart_metrics
+    measure = {0: {"trajectories": 0.9, "change": float("nan")}, 1: {"trajectories": 0.1, "change": 0.5},
+               "B_columns": [1.0, 0.01]}
+    assert chart_metrics(measure) == pytest.approx({("chart", 0): 0.9, ("chart", 1): 0.1, ("chart change", 0): float("nan"),
+                                                    ("chart change", 1): 0.5, ("B column", 0): 1.0, ("B column", 1): 0.01},
+                                                   nan_ok=True)
+
+
+def test_training_shown_is_computed_once_and_kept_in_the_cache(tmp_path, monkeypatch):
+    """The recipe's shown() goes to the model cache; a damaged file is computed again, with a warning."""
+    from tvad_mini import recipes
+    monkeypatch.setenv("TVAD_CACHE", str(tmp_path))
+    calls = []
+
+    def fake_shown(env, states):
+        calls.append(len(states))
+        return states[:, :env.state_dim] > 0
+    monkeypatch.setattr(recipes, "shown", fake_shown)
+    first = recipes.training_shown("moving_block")
+    assert first.dtype == bool and first.shape == (calls[0], 2)
+    assert np.array_equal(recipes.training_shown("moving_block"), first) and len(calls) == 1
+    (path,) = tmp_path.glob("moving_block-shown-*.npy")
+    path.write_bytes(b"not a numpy file")
+    with pytest.warns(UserWarning, match="is damaged"):
+        assert np.array_equal(recipes.training_shown("moving_block"), first)
+    assert len(calls) == 2

@@ -126,11 +126,17 @@ def test_public_writes_typed_results_as_json():
     json.dumps(written)
 
 
+CHART = {("chart", 0): 0.99, ("chart", 1): 0.031, ("chart", 2): 0.5, ("chart change", 0): float("nan"),
+         ("chart change", 1): 0.2, ("chart change", 2): float("nan"), ("B column", 0): 0.44, ("B column", 1): 0.00612,
+         ("B column", 2): 6.7}
+CHART_ROW = "| 0.99 | 0.03 | 0.50 | all seen | 0.20 | all seen | 0.44 | 0.00612 | 6.7 |"
+
+
 def fake_rod_results():
     def row(seed):
         return {"reconstruction": 1e-3, ("prediction", 1): 2e-3, ("prediction", 5): 3e-3, ("prediction", 10): 4e-3,
                 **{(metric, d): np.array([value, 3 * value]) * (1 + seed) for d in (20.0, 15.0, 30.0)
-                   for metric, value in (("pose", 2.0), ("imprint", 1e-4))}}
+                   for metric, value in (("pose", 2.0), ("imprint", 1e-4))}, **CHART}
     methods = {"ae": measured({0: row(0)}), "vad": measured({0: row(0), 1: row(1)})}
     return {"methods": {"bubbles": methods}, "seeds": [0, 1], "diameters": [20.0, 15.0, 30.0],
             "control": {"steps": 20, "n_trials": 2}}
@@ -144,6 +150,9 @@ def test_rod_tables_layout():
     assert "| VAD (ours) | 6.00 [" in text and "(5.23) | 3.00 (4.06) | 4.00 to 8.00 |" in text
     assert "| AE | 2.000e-04 [" in text and "(8.6062) | 1.000e-04 (4.3312) | 2.000e-04 to 2.000e-04 |" in text
     assert "over the training seeds [0, 1]" in text and "| AE | 1.000e-03 | 2.000e-03 |" in text
+    # what each chart carries: a row per model and seed
+    assert "| Method | Seed | R^2 x | R^2 y | R^2 theta | R^2 of the change of x, unseen |" in text
+    assert f"| AE | 0 {CHART_ROW}" in text and f"| VAD (ours) | 1 {CHART_ROW}" in text
 
 
 def test_rod_foretold_ranks_seeds_and_keeps_the_better_predictor_of_each_pair():
@@ -160,7 +169,7 @@ def test_quick_rod_run(tmp_path, capsys):
     """End to end with the seed-0 rod models (trained and cached on first use)."""
     assert main(["reproduce", "rod", "--quick", "--no-progress", "--jobs", "2", "--json", str(tmp_path / "rod.json")]) == 0
     printed = capsys.readouterr().out
-    for heading in ("Table 2, bubbles", "Table 6, gelslim", "Prediction errors, gelslim"):
+    for heading in ("Table 2, bubbles", "Table 6, gelslim", "Prediction errors, gelslim", "What each chart carries, gelslim"):
         assert heading in printed
     numbers = json.loads((tmp_path / "rod.json").read_text())
     assert numbers["seeds"] == [0] and set(numbers["methods"]) == {"bubbles", "gelslim"}
@@ -170,6 +179,7 @@ def test_quick_rod_run(tmp_path, capsys):
             assert len(run["pose 20"]) == 10 and stats["median"] == stats["mean"] == pytest.approx(np.mean(run["pose 20"]))
             assert stats["low"] <= stats["mean"] <= stats["high"]
             assert all(min(run[f"pose {d}"]) >= 0 for d in (20, 15, 30)) and run["prediction 10"][0] > 0
+            assert all(run[f"chart {j}"][0] <= 1 for j in range(3)) and run["B column 1"][0] >= 0
 
 
 def fake_cartpole_results(seeds=(0, 1, 2)):
@@ -217,7 +227,7 @@ def fake_aliasing_cost_results():
 
     def rod_row(shift):
         return {"error": np.array([10.0, 50.0]) + shift, "reached": np.array([True, False]), "failed_two_sided": 0.4,
-                "two_sided_starts": np.array([True, False]), "both_sides": 0.95, "knows_y": 0.5, "towards": float("nan")}
+                "two_sided_starts": np.array([True, False]), "both_sides": 0.95, "knows_y": 0.5, "towards": float("nan"), **CHART}
     pole = {"steps": np.array([100.0, 100.0]), "angle": 0.01, ("ended", "slip"): np.zeros(2), ("ended", "drop"): np.zeros(2),
             ("ended", "cap"): np.ones(2), "aliased_seen": 0.02}
     return {"seeds": [0], "tolerance_mm": 5.0, "protocol": {"n_trials": 2, "max_steps": 200},
@@ -234,6 +244,7 @@ def test_aliasing_cost_layout():
     assert "| moving block | 100% · 0.73 | 87% · 0.73 |" in text and "| cartpole | 100% · 0.73 | - |" in text
     assert "| VAD (ours) | 30.00 [10.00, 50.00] | 50% | 31.00 [11.00, 51.00] | 50% | 40% (of all starts: 50%) |" in text
     assert "| VAD (ours) | 95% | 50% | - |" in text
+    assert "What each chart carries on the collar rod, bubbles" in text and f"| VAD (ours) | 0 {CHART_ROW}" in text
     assert "| perfect encoder | 100.0 | 0 / 0 / 2 | 2% |" in text
 
 

@@ -31,9 +31,10 @@ except ImportError:      # Windows
 import numpy as np
 
 from . import shipped
+from .analysis.chart import chart_measure, shown
 from .data import Trajectories, collect
 from .envs import RECIPES, make_env
-from .files import cache_dir
+from .files import atomic_write, cache_dir
 from .models.config import WorldSpec
 from .models.latent_models import LatentModel, load_model, make_model
 from .parallel import run_jobs
@@ -94,11 +95,36 @@ def recipe_env(name: str):
     return make_env(world["name"], **world["settings"])
 
 
+def recipe_part(name: str, part: str) -> Trajectories:
+    """The "train" or "test" trajectories of recipe `name`, collected from its world."""
+    env, d = recipe_env(name), known(name)["data"]
+    return collect(env, d[part]["n_traj"], d[part]["horizon"], d[part]["seed"], policy=d["policy"])
+
+
 def recipe_data(name: str) -> tuple[Trajectories, Trajectories]:
     """The (train, test) trajectories every model of recipe `name` is trained and evaluated on."""
-    env, d = recipe_env(name), known(name)["data"]
-    return tuple(collect(env, d[part]["n_traj"], d[part]["horizon"], d[part]["seed"], policy=d["policy"])
-                 for part in ("train", "test"))
+    return recipe_part(name, "train"), recipe_part(name, "test")
+
+
+def training_shown(name: str) -> np.ndarray:
+    """Which state coordinates the observation of each training entry of recipe `name` shows,
+    (C, state_dim) bool in the codebook's order (analysis.chart.shown; the same for every model
+    of the recipe). Minutes to compute on a rod world, so kept in the model cache, in a file
+    named by a hash of the recipe's world and data and the library version."""
+    key = json.dumps({"world": known(name)["world"], "data": known(name)["data"], "version": __version__}, sort_keys=True)
+    path = cache_dir() / f"{name}-shown-{hashlib.sha256(key.encode()).hexdigest()[:16]}.npy"
+    if path.exists():
+        try:
+            return np.load(path, allow_pickle=False)
+        except (OSError, ValueError) as err:
+            warnings.warn(f"{path} is damaged ({err}); computing it again", stacklevel=2)
+    train_states = recipe_part(name, "train").states
+    seen = shown(recipe_env(name), train_states.reshape(-1, train_states.shape[-1]))
+    check_cache_writable(path.parent)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_write(path) as file:
+        np.save(file, seen, allow_pickle=False)
+    return seen
 
 
 def cache_path(name: str, kind: str, seed: int | None = None) -> Path:
@@ -201,10 +227,14 @@ def training_obs(name: str) -> np.ndarray:
     """The training observations (N, T+1, *obs_shape) of recipe `name`, read-only and computed
     once per process for the last two recipes asked (every decoder-only model of a recipe
     indexes them)."""
-    env, d = recipe_env(name), known(name)["data"]
-    obs = collect(env, d["train"]["n_traj"], d["train"]["horizon"], d["train"]["seed"], policy=d["policy"]).obs
+    obs = recipe_part(name, "train").obs
     obs.flags.writeable = False
     return obs
+
+
+def recipe_chart_measure(model: LatentModel, name: str) -> dict:
+    """analysis.chart_measure of `model` on the training data of its recipe `name`."""
+    return chart_measure(model, recipe_part(name, "train"), training_shown(name))
 
 
 def load_shipped(name: str, kind: str, folder: Path | None = None) -> LatentModel:

@@ -1,7 +1,9 @@
 """The Markdown tables every world shares: prediction errors, cells over training seeds,
-differences between methods, latent topology, Tables 4 and 5, the ideal controllers' bounds.
+differences between methods, what a chart carries, latent topology, Tables 4 and 5, the ideal controllers' bounds.
 Plain functions from results to text; each world's own tables live in its protocol module."""
 from __future__ import annotations
+
+import math
 
 NAMES = {"ae": "AE", "e2c": "E2C", "ad": "AD", "vad": "VAD (ours)"}
 
@@ -122,3 +124,27 @@ def bounds_table(bounds: dict) -> str:
         cells = [f"{row[c]['reached']:.0%} · {row[c]['error']:.2f}" if c in row else "-" for c in columns]
         lines.append(f"| {world} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def chart_table(methods: dict, coordinates: tuple, actions: tuple) -> str:
+    """What each model's chart carries, one row per model and training seed: {kind: Measured}
+    with the metrics of analysis.chart_metrics; `coordinates` and `actions` name the state's
+    and the action's dimensions."""
+    head = ("| Method | Seed | " + " | ".join(f"R^2 {c}" for c in coordinates) + " | "
+            + " | ".join(f"R^2 of the change of {c}, unseen" for c in coordinates) + " | "
+            + " | ".join(f"B column {a}" for a in actions) + " |")
+    lines = [head, "|---" * (2 + 2 * len(coordinates) + len(actions)) + "|"]
+    for kind, measured in methods.items():
+        for seed, row in measured.by_seed.items():
+            cells = ([f"{row[('chart', j)][0]:.2f}" for j in range(len(coordinates))]
+                     + [f"{row[('chart change', j)][0]:.2f}" if math.isfinite(row[("chart change", j)][0]) else "all seen"
+                        for j in range(len(coordinates))]
+                     + [f"{row[('B column', i)][0]:.3g}" for i in range(len(actions))])
+            lines.append(f"| {NAMES[kind]} | {seed} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+CHART_NOTE = ("R^2 of each pose coordinate from an affine function of the latent the model gave its training "
+              "entries, over the training trajectories whose observation shows that coordinate at some step; "
+              "for the trajectories that never show it, the R^2 of its step-to-step change from the latent's "
+              "change (\"all seen\" where every trajectory shows it); the norms of B's columns.")

@@ -62,3 +62,13 @@ def chart_measure(model, train_data, seen: np.ndarray) -> dict:
                       "entries_shown": float(seen[:, j].mean()), "trajectories_shown": float(seen_by_trajectory[:, j].mean())}
     measure["B_columns"] = np.linalg.norm(model.B.detach().numpy(), axis=0).astype(float).tolist()
     return measure
+
+
+def chart_metrics(measure: dict) -> dict:
+    """A chart_measure as metrics of a results row: ("chart", j), the R^2 of coordinate j over
+    the trajectories that show it; ("chart change", j), that of its change over the others (nan
+    where every trajectory shows it); ("B column", i), the norm of B's column i."""
+    coordinates = [j for j in measure if j != "B_columns"]
+    return {**{("chart", j): measure[j]["trajectories"] for j in coordinates},
+            **{("chart change", j): measure[j]["change"] for j in coordinates},
+            **{("B column", i): norm for i, norm in enumerate(measure["B_columns"])}}

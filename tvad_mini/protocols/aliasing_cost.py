@@ -14,10 +14,11 @@ from ..envs.rod import SENSORS
 from ..ideal import REPRESENTATIVES, IdealController
 from ..models.latent_models import KINDS
 from ..parallel import run_jobs
-from ..recipes import default_seed, pretrained, recipe_data, recipe_env
+from ..analysis.chart import chart_metrics
+from ..recipes import default_seed, pretrained, recipe_chart_measure, recipe_data, recipe_env
 from ..results import by_method
 from ..settings import check_count
-from ..tables import NAMES, bounds_table, spread
+from ..tables import CHART_NOTE, NAMES, bounds_table, chart_table, spread
 from ..tasks import Task
 from . import cartpole, rod, world_protocols
 
@@ -48,7 +49,8 @@ def collar_row(sensor: str, handle: str, kind: str, seed: int, quick: bool, prog
     (two-sided), and what the model believed at the first step (rod.first_step_beliefs): from
     two-sided starts the share whose candidates lie on both sides of the goal, from the others
     the share whose latent is placed within rod.TOLERANCE_MM of the true y and, of those further
-    than that from the goal, the share whose first move along the rod points towards it."""
+    than that from the goal, the share whose first move along the rod points towards it; and what
+    the model's chart carries (analysis.chart_metrics)."""
     name = f"rod_{sensor}" if handle == "plain" else f"rod_collar_{sensor}"
     env, model = recipe_env(name), pretrained(name, kind, seed=seed, progress=progress)
     trials = rod.lqr_trials(env, model, n_trials=ROD_TRIALS_QUICK if quick else ROD_TRIALS)
@@ -59,7 +61,8 @@ def collar_row(sensor: str, handle: str, kind: str, seed: int, quick: bool, prog
     beliefs = rod.first_step_beliefs(env, model, recipe_data(name)[0], trials)
     return {"error": trials.errors, "reached": ~failed, "failed_two_sided": share_of(blind, failed),
             "two_sided_starts": blind, "both_sides": share_of(beliefs["both_sides"], blind),
-            "knows_y": share_of(beliefs["knows_y"], ~blind), "towards": share_of(beliefs["towards"], away)}
+            "knows_y": share_of(beliefs["knows_y"], ~blind), "towards": share_of(beliefs["towards"], away),
+            **chart_metrics(recipe_chart_measure(model, name))}
 
 
 def share_of(flags: np.ndarray, where: np.ndarray) -> float:
@@ -173,7 +176,9 @@ def aliasing_cost_tables(results: dict) -> str:
                   f"({' / '.join(map(str, results['seeds']))}); its candidates and latent placed at the training states "
                   "whose latents are nearest them; the other starts are those whose imprint tells the side "
                   f"(and, for the first move, further than {tolerance:g} mm from the goal along the rod):",
-                  beliefs_table(rows["collar"])]
+                  beliefs_table(rows["collar"]),
+                  f"What each chart carries on the collar rod, {sensor}: {CHART_NOTE}",
+                  chart_table(rows["collar"], rod.COORDINATES, rod.ACTIONS)]
     for sensor, methods in results["cartpole"].items():
         parts.append(f"## Table 3 on the cartpole holding the collar, {sensor} ({protocol['n_trials']} trials of at most "
                      f"{protocol['max_steps']} steps)\n" + pole_table(methods))

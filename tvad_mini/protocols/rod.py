@@ -17,10 +17,11 @@ from ..evaluate import HORIZONS, prediction_errors
 from ..ideal import alike, ideal_control_trials
 from ..models.latent_models import KINDS
 from ..parallel import run_jobs
-from ..recipes import pretrained, recipe_data, training_seeds
+from ..analysis.chart import chart_metrics
+from ..recipes import pretrained, recipe_chart_measure, recipe_data, training_seeds
 from ..results import by_method, contrasts
 from ..settings import check_count
-from ..tables import NAMES, differences_table, error_table, sci, seeds_note, spread
+from ..tables import CHART_NOTE, NAMES, chart_table, differences_table, error_table, sci, seeds_note, spread
 from ..tasks import Task
 from ..trials import Trials, control_trials
 
@@ -34,6 +35,7 @@ def check_world(env, name: str = "env") -> None:
 
 TABLE2 = {"n_trials": 50, "steps": 20, "r": 0.1, "seed": 0}
 TABLE2_QUICK = {**TABLE2, "n_trials": 10}      # `reproduce rod --quick`: a smoke run, not the protocol
+COORDINATES, ACTIONS = ("x", "y", "theta"), ("u_x", "u_y", "u_theta")   # the pose's and the action's dimensions
 TOLERANCE_MM = 5.0                  # a trial that ends within this of the goal reached it
 
 
@@ -126,10 +128,12 @@ def model_row(model, sensor: str, test, control: dict = TABLE2) -> dict:
 
 
 def table2_job(sensor: str, kind: str, seed: int, quick: bool, progress: bool = False) -> dict:
-    """One model of the rod tables: trained (or loaded) and measured (TABLE2_QUICK's trials with `quick`)."""
+    """One model of the rod tables: trained (or loaded) and measured (TABLE2_QUICK's trials with
+    `quick`), with what its chart carries (analysis.chart_metrics)."""
     _, test = recipe_data(f"rod_{sensor}")
     model = pretrained(f"rod_{sensor}", kind, seed=seed, progress=progress)
-    return model_row(model, sensor, test[:TEST_TRAJECTORIES], TABLE2_QUICK if quick else TABLE2)
+    return {**model_row(model, sensor, test[:TEST_TRAJECTORIES], TABLE2_QUICK if quick else TABLE2),
+            **chart_metrics(recipe_chart_measure(model, f"rod_{sensor}"))}
 
 
 def table2(quick: bool = False, progress: bool = True, jobs: int = 1) -> dict:
@@ -235,6 +239,8 @@ def table2_tables(results: dict) -> str:
                   error_table({kind: {"reconstruction": m.summary("reconstruction").median,
                                       **{h: m.summary(("prediction", h)).median for h in HORIZONS}}
                                for kind, m in methods.items()})]
+        parts += [f"## What each chart carries, {sensor} (20 mm rod, the training trajectories)", CHART_NOTE,
+                  chart_table(methods, COORDINATES, ACTIONS)]
         if len(results["seeds"]) >= 3:
             parts += [f"## Does held-out prediction foretell control? {sensor}, {DIAMETERS[0]:g} mm rod, over the seeds",
                       foretold_table(methods)]
