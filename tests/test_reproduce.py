@@ -39,6 +39,17 @@ def test_table1_layout():
     assert any(line.startswith("| LQR | -1.50 [") for line in table)
 
 
+def test_differences_in_words_follow_the_intervals():
+    from tvad_mini.tables import differences_words
+    gaps = {"LQR": {"ae": {"difference": -7.5, "low": -8.9, "high": -6.2, "clear": True},
+                    "ad": {"difference": 0.08, "low": -0.22, "high": 0.55, "clear": False}},
+            "steps": {"e2c": {"difference": 20.0, "low": 5.0, "high": 35.0, "clear": True}}}
+    words = differences_words(gaps, "{:.2f}".format, "cells").splitlines()
+    assert words == ["- LQR: the mean of VAD (ours) is clearly below AE's (-7.50 cells [-8.90, -6.20]), within the "
+                     "noise of AD's (0.08 cells [-0.22, 0.55]).",
+                     "- steps: the mean of VAD (ours) is clearly above E2C's (20.00 cells [5.00, 35.00])."]
+
+
 def test_measured_bootstraps_seeds_and_trials():
     rng = np.random.default_rng(0)
     runs = measured({seed: {"error": rng.normal(seed, 1.0, 50), "scalar": float(seed)} for seed in range(5)})

@@ -54,6 +54,20 @@ def differences_table(differences: dict, fmt, unit: str, reference: str = "vad")
         cells = [f"{fmt(d['difference'])} [{fmt(d['low'])}, {fmt(d['high'])}]: "
                  f"{'clear' if d['clear'] else 'within the noise'}" for d in row.values()]
         lines.append(f"| {key} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n\nIn words:\n\n" + differences_words(differences, fmt, unit, reference)
+
+
+def differences_words(differences: dict, fmt, unit: str, reference: str = "vad") -> str:
+    """The findings of differences_table as sentences, one per key: where the reference
+    method's mean is clearly above or below each other method's, or within the noise of it."""
+    lines = []
+    for key, row in differences.items():
+        parts = []
+        for method, d in row.items():
+            where = ("clearly above" if d["low"] > 0 else "clearly below") if d["clear"] else "within the noise of"
+            parts.append(f"{where} {NAMES.get(method, method)}'s ({fmt(d['difference'])} {unit} "
+                         f"[{fmt(d['low'])}, {fmt(d['high'])}])")
+        lines.append(f"- {key}: the mean of {NAMES[reference]} is " + ", ".join(parts) + ".")
     return "\n".join(lines)
 
 
