@@ -477,14 +477,15 @@ def test_ps07_survival_curve_rejects_an_off_by_one(capsys):
         ps07_cartpole.check_survival_curve(lambda s, m: curve(s, m, strict=True))
 
 
-def perfect_encoder_action(env, state, goal, on="nearest"):
+def perfect_encoder_action(env, state, goal, on="nearest", clip=False):
     candidates = env.class_candidates(state[None])[0]
     members = candidates[ideal.alike(env, state[None], candidates[None])[0]]
     if on == "mean":
         return goal - members.mean(axis=0)
     if on == "truth":
         return goal - state
-    return goal - members[np.argmin(env.pose_error(members, np.repeat(goal[None], len(members), axis=0)))]
+    u = goal - members[np.argmin(env.pose_error(members, np.repeat(goal[None], len(members), axis=0)))]
+    return env.applied_actions(u[None])[0] if clip else u
 
 
 def test_ps08_perfect_encoder_rejects_the_truth_and_the_mean(capsys):
@@ -496,6 +497,9 @@ def test_ps08_perfect_encoder_rejects_the_truth_and_the_mean(capsys):
         ps08_aliasing_cost.check_perfect_encoder_action(lambda e, s, g: perfect_encoder_action(e, s, g, on="mean"))
     with pytest.raises(course.CheckFailed, match="shape"):
         ps08_aliasing_cost.check_perfect_encoder_action(lambda e, s, g: 0.0)
+    with pytest.raises(course.CheckFailed, match="clipped to the action box") as failed:   # as the lesson's formula reads
+        ps08_aliasing_cost.check_perfect_encoder_action(lambda e, s, g: perfect_encoder_action(e, s, g, clip=True))
+    assert "not a member" not in str(failed.value)
 
 
 def filter_update(env, candidates, members, action, new_state, forget=False, before=False):
@@ -511,8 +515,9 @@ def test_ps08_filter_update_rejects_forgetting_and_looking_before_moving(capsys)
     assert passed(capsys) == 4
     with pytest.raises(course.CheckFailed, match="ruled out stays out"):
         ps08_aliasing_cost.check_filter_update(lambda *a: filter_update(*a, forget=True))
-    with pytest.raises(course.CheckFailed, match="dropped|differs"):
+    with pytest.raises(course.CheckFailed, match="dropped|differs") as failed:
         ps08_aliasing_cost.check_filter_update(lambda *a: filter_update(*a, before=True))
+    assert "env.step" not in str(failed.value) and "&" not in str(failed.value)     # a hint, not the answer
 
 
 def test_ps08_costs_reject_the_oracle_as_the_models_baseline(capsys):
@@ -522,8 +527,9 @@ def test_ps08_costs_reject_the_oracle_as_the_models_baseline(capsys):
 
     ps08_aliasing_cost.check_aliasing_costs(costs)
     assert passed(capsys) == 5
-    with pytest.raises(course.CheckFailed, match="index \\(1,\\)"):
+    with pytest.raises(course.CheckFailed, match='its "model" is wrong') as failed:
         ps08_aliasing_cost.check_aliasing_costs(lambda r: costs(r, baseline="state"))
+    assert "index" not in str(failed.value) and "perfect encoder -" not in str(failed.value)   # a hint, not the answer
     with pytest.raises(course.CheckFailed, match="keys"):
         ps08_aliasing_cost.check_aliasing_costs(lambda r: [0.1, 0.2, 0.3])
 

@@ -234,7 +234,7 @@ def test_quick_cartpole_run(tmp_path, capsys):
 
 
 def fake_aliasing_cost_results():
-    bound = {"reached": 0.87, "error": 0.73, "steps": 10.0}
+    bound = {"reached": 0.87, "error": 0.73, "steps": 10.0, "unit": "cells"}
 
     def rod_row(shift):
         return {"error": np.array([10.0, 50.0]) + shift, "reached": np.array([True, False]), "failed_two_sided": 0.4,
@@ -251,8 +251,8 @@ def fake_aliasing_cost_results():
 def test_aliasing_cost_layout():
     from tvad_mini.protocols.aliasing_cost import aliasing_cost_tables
     text = aliasing_cost_tables(fake_aliasing_cost_results())
-    assert "| world | state | observation, nearest |" in text
-    assert "| moving block | 100% · 0.73 | 87% · 0.73 |" in text and "| cartpole | 100% · 0.73 | - |" in text
+    assert "| world | oracle | perfect encoder, nearest | error in |" in text
+    assert "| moving block | 100% · 0.73 | 87% · 0.73 | cells |" in text and "| cartpole | 100% · 0.73 | - | cells |" in text
     assert "| VAD (ours) | 30.00 [10.00, 50.00] | 50% | 31.00 [11.00, 51.00] | 50% | 40% (of all starts: 50%) |" in text
     assert "| VAD (ours) | 95% | 50% | - |" in text
     assert "What each chart carries on the collar rod, bubbles" in text and f"| VAD (ours) | 0 {CHART_ROW}" in text

@@ -208,6 +208,8 @@ def test_every_world_declares_the_whole_interface():
         for box in (env.state_low, env.state_high, env.distinct, env.scan_step):
             assert np.shape(box) == (env.state_dim,)
         assert np.all(env.check_states(goals) == goals) and env.pose_error(states, goals).shape == (5,)
+        assert len(env.state_labels) == env.state_dim and all(isinstance(label, str) for label in env.state_labels)
+        assert env.error_unit in ("cells", "mm")
         assert np.all((states >= env.state_low) & (states <= env.state_high))
 
 

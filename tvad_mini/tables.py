@@ -128,15 +128,22 @@ def table4(result: dict, encoder: str = "ae") -> str:
     return "\n".join(rows)
 
 
+CONTROLLERS = {"state": "oracle", "observation": "perfect encoder", "history": "perfect filter"}   # tvad_mini.ideal's
+
+
 def bounds_table(bounds: dict) -> str:
-    """{world: {what the ideal controller knows: a row with "reached" (share) and "error"}} ->
-    one row per world: per ideal controller the share of trials that reached the goal and the
-    mean final pose error ("-" where a world has no such controller)."""
+    """{world: {what the ideal controller knows ("state", or "observation" or "history" with its
+    representative, "observation, nearest"): a row with "reached" (share), "error" and "unit"
+    (of the error)}} -> one row per world: per ideal controller, named as the course names it,
+    the share of trials that reached the goal and the mean final pose error ("-" where a world
+    has no such controller), and the error's unit."""
     columns = list(dict.fromkeys(column for row in bounds.values() for column in row))
-    lines = ["| world | " + " | ".join(columns) + " |", "|---" * (1 + len(columns)) + "|"]
+    names = [CONTROLLERS[column.split(", ")[0]] + "".join(f", {part}" for part in column.split(", ")[1:])
+             for column in columns]
+    lines = ["| world | " + " | ".join(names) + " | error in |", "|---" * (2 + len(columns)) + "|"]
     for world, row in bounds.items():
         cells = [f"{row[c]['reached']:.0%} · {row[c]['error']:.2f}" if c in row else "-" for c in columns]
-        lines.append(f"| {world} | " + " | ".join(cells) + " |")
+        lines.append(f"| {world} | " + " | ".join(cells) + f" | {next(iter(row.values()))['unit']} |")
     return "\n".join(lines)
 
 

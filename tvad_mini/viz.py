@@ -250,18 +250,19 @@ def plot_beliefs_along(env, states, beliefs: dict, guesses: dict | None = None, 
     states = np.asarray(states)
     last = len(states) - 1 if upto is None else int(upto)
     steps = np.arange(last + 1)
-    styles = iter([("tab:gray", 9, 0.35), ("tab:blue", 4, 0.9)])
-    for label, sets in beliefs.items():
+    styles = iter([("tab:gray", 9, 0.35), ("tab:blue", 8, 0.9)])
+    for label, sets in beliefs.items():       # drawn over the true path: a set of one pose stays in sight
         colour, size, alpha = next(styles)
         t, k = np.nonzero(np.isfinite(sets[:last + 1, :, axis]))
-        ax.scatter(t, sets[t, k, axis], s=size, c=colour, alpha=alpha, label=label, lw=0)
+        ax.scatter(t, sets[t, k, axis], s=size, c=colour, alpha=alpha, label=label, lw=0, zorder=3)
     for (label, points), (colour, marker) in zip((guesses or {}).items(), [("tab:red", "x"), ("tab:green", "+")]):
         points = np.asarray(points)[:last + 1]
         t = np.repeat(steps, points.shape[1])
         ax.scatter(t, points[:, :, axis].ravel(), s=30, c=colour, marker=marker, label=label)
-    ax.plot(steps, states[:last + 1, axis], "k.-", lw=1.2, label="true")
+    ax.plot(steps, states[:last + 1, axis], "k.-", lw=1, ms=3, label="true", zorder=2)
     ax.axhline(env.goal_state[axis], c="k", ls=":", lw=1, label="goal")
     ax.set(xlim=(-0.5, len(states) - 0.5), ylim=(env.state_low[axis] - 3, env.state_high[axis] + 3),
-           xlabel="step", ylabel=f"coordinate {axis} of the state", title=title)
-    ax.legend(fontsize=8, loc="upper right", ncol=2)
+           xlabel="step", ylabel=env.state_labels[axis], title=title)
+    # below the axes, so that no belief is hidden
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=3, frameon=False)
     return ax

@@ -80,10 +80,10 @@ def checksum(cell) -> str:
 
 
 def set_number(path) -> int:
-    """The problem-set number from a file name like `01_aliasing.ipynb`."""
+    """The problem-set number from a file name like `01_aliasing_problems.ipynb`."""
     match = re.match(r"(\d+)_", Path(path).name)
     if not match:
-        raise ValueError(f"problem set file names start with a number, like 01_aliasing.ipynb: {path}")
+        raise ValueError(f"problem set file names start with a number, like 01_aliasing_problems.ipynb: {path}")
     return int(match.group(1))
 
 

@@ -23,7 +23,7 @@ c.GenerateFeedback.preprocessors = ["nbgrader.preprocessors.GetGrades",
 
 
 def assignment(solution_path) -> str:
-    """nbgrader's name for a problem set: `ps01` for `01_aliasing.ipynb`."""
+    """nbgrader's name for a problem set: `ps01` for `01_aliasing_problems.ipynb`."""
     return f"ps{set_number(solution_path):02d}"
 
 

@@ -37,6 +37,12 @@ def check_perfect_encoder_action(perfect_encoder_action, seed: int = 0) -> None:
         errors = env.pose_error(members, np.repeat(goal[None], len(members), 0))
         acted_on = goal - u
         in_class = np.abs(members - acted_on).max(axis=1) < 1e-6
+        clipped = np.abs(env.applied_actions(goal - members) - u).max(axis=1) < 1e-6
+        if not in_class.any() and clipped.any():
+            raise CheckFailed(
+                f"perfect_encoder_action(state={state.tolist()}, goal={goal.tolist()}) returns {u.round(3).tolist()}, "
+                "the action clipped to the action box. Return goal - member unclipped: the world clips the action "
+                "itself, and the check reads the member you acted on from goal - action.")
         if not in_class.any():
             mean = np.allclose(acted_on, members.mean(axis=0), atol=1e-6)
             raise CheckFailed(
@@ -99,8 +105,7 @@ def check_filter_update(filter_update, seed: int = 0) -> None:
             return f"members has shape {kept.shape}, expected {want_kept.shape}"
         extra = kept & ~want_kept
         if np.any(extra & ~before):
-            return (f"{extra.sum()} state(s) ruled out before are members again: a state ruled out stays out "
-                    "(combine the old members with the new test: members & alike)")
+            return f"{extra.sum()} state(s) ruled out before are members again, but a state ruled out stays out"
         if extra.any():
             return (f"{extra.sum()} state(s) are kept whose observation after the action differs from the new one "
                     "(compare the observations of the moved candidates)")
@@ -109,8 +114,8 @@ def check_filter_update(filter_update, seed: int = 0) -> None:
         return describe_difference(moved[want_kept], want_moved[want_kept])
 
     check_against_reference(student, reference, filter_cases(seed), "filter_update", difference=difference,
-                            hint="move every member with env.step(candidates, the action repeated), then keep "
-                                 "members & alike(env, new_state[None], moved[None])[0].")
+                            hint="a member moves as the world moves it under the action that was applied; it "
+                                 "stays possible only if its observation then looks like the new state's.")
 
 
 def reference_costs(reached: dict) -> dict:
@@ -131,11 +136,15 @@ def check_aliasing_costs(aliasing_costs, seed: int = 0) -> None:
                        "learned": float(learned)},))
     keys = ("information", "model", "memory")
 
-    def as_list(costs):
-        if not isinstance(costs, dict) or set(costs) != set(keys):
-            raise CheckFailed(f"aliasing_costs must return a dict with the keys {keys}, got {costs!r}")
-        return [costs[key] for key in keys]
+    def difference(got, want):
+        if not isinstance(got, dict) or set(got) != set(keys):
+            return f"it must return a dict with the keys {keys}, got {got!r}"
+        for key in keys:
+            problem = describe_difference(got[key], want[key])
+            if problem is not None:
+                return f'its "{key}" is wrong: {problem}'
+        return None
 
-    check_against_reference(lambda r: as_list(aliasing_costs(r)), lambda r: as_list(reference_costs(r)), cases,
-                            "aliasing_costs", hint="information = oracle - perfect encoder; model = perfect encoder - "
-                                                   "learned encoder; memory = perfect filter - perfect encoder.")
+    check_against_reference(aliasing_costs, reference_costs, cases, "aliasing_costs", difference=difference,
+                            hint="each cost is the gap between two of the shares: the controller told more minus "
+                                 "the one told less.")

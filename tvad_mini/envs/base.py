@@ -28,7 +28,9 @@ class Env:
     Everything a protocol, an analysis or a widget may use of a world is declared here, and
     every world sets or implements all of it: `name`, `state_dim`, `action_dim`, `obs_shape`,
     the action box `action_low`/`action_high` and the state box `state_low`/`state_high`
-    (each (dim,)), the aliasing scales `distinct` and `scan_step` (each (state_dim,): two
+    (each (dim,)), `state_labels` (each coordinate's name and unit, for plots), `error_unit`
+    (the unit of `pose_error`), the aliasing
+    scales `distinct` and `scan_step` (each (state_dim,): two
     states this far apart in one coordinate are different; the aliasing scan's grid), and
     `check_states`, `sample_states`, `sample_actions_in_bounds`, `observe`, `step`,
     `pose_error`, `goal_states` (the goals of the world's control protocol), `goal_state` (one
@@ -46,6 +48,8 @@ class Env:
     action_high: np.ndarray
     state_low: np.ndarray
     state_high: np.ndarray
+    state_labels: tuple[str, ...]
+    error_unit: str
     distinct: np.ndarray
     scan_step: np.ndarray
     goal_state: np.ndarray

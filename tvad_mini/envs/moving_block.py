@@ -26,6 +26,8 @@ class MovingBlock(Env):
     action_high = np.array([3.0, 3.0])
     state_low = np.array([0, 0])
     state_high = np.array([grid - block_width, grid - block_height])      # (17, 8)
+    state_labels = ("x [cells]", "y [cells]")
+    error_unit = "cells"
     distinct = np.array([1, 1])                # states a cell apart are different
     scan_step = np.array([1, 1])               # the aliasing scan visits every cell
     goal_state = np.array([5, 0])              # one unaliased goal (Table 1 draws its goals among the unaliased)

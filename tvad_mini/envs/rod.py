@@ -127,6 +127,8 @@ class RodGrasp(Env):
     action_dim = 3
     action_low = -ACTION_HIGH
     action_high = ACTION_HIGH
+    state_labels = ("x [mm]", "y [mm] (along the rod)", "theta [rad]")   # the pad's pose on the rod
+    error_unit = "mm"
     distinct = np.array([2.0, 2.0, 0.05])      # poses this far apart in one coordinate are different
     scan_step = np.array([0.5, 0.5, 0.01])     # the aliasing scan's grid along each coordinate
 
@@ -285,7 +287,7 @@ class RodGrasp(Env):
         (static capsule) and the gripper's pads (kinematic), in the rod frame (mm); `path`
         (m, 3) optionally traces the pad centre's earlier poses, and `others` (m, 3) marks other
         pad poses (e.g. those that leave the same imprint): their centres, and the outlines of the
-        first and the last."""
+        first and the last; a star marks the goal's pad centre, and a legend names it all."""
         import matplotlib.pyplot as plt
         from matplotlib.patches import Polygon
         ax = plt.subplots(figsize=(3.2, 3.2))[1] if ax is None else ax
@@ -293,14 +295,17 @@ class RodGrasp(Env):
         draw_space(space, ax)
         others = np.asarray(others, dtype=float).reshape(-1, 3)
         if len(others):
-            ax.plot(others[:, 0], others[:, 1], ".", c="k", ms=2, label="same imprint")
-            for other in others[[0, -1]]:
-                ax.add_patch(Polygon(self.pad_outline(other), fill=False, ec="k", ls=":", lw=0.8))
+            ax.plot(others[:, 0], others[:, 1], ".", c="k", ms=2, label="pad centres with the same imprint")
+            for k, other in enumerate(others[[0, -1]]):
+                ax.add_patch(Polygon(self.pad_outline(other), fill=False, ec="k", ls=":", lw=0.8,
+                                     label=None if k else "their first and last pads"))
         if path is not None:
             path = np.asarray(path)
             ax.plot(path[:, 0], path[:, 1], ".-", c="tab:red", lw=1, ms=3, label="pad centre")
+        ax.plot(*self.goal_state[:2], "*", c="tab:green", ms=9, label="goal (pad centre)")
         tip = gripper.local_to_world((0, self.sensor.size[1] / 2))
         ax.annotate("", xy=tip, xytext=gripper.position, arrowprops={"arrowstyle": "->", "color": "tab:blue"})
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.15), frameon=False)
         ax.set(xlim=(-50, 50), ylim=(self.state_low[1] - 55, self.state_high[1] + 35), aspect="equal", xlabel="x [mm]", ylabel="y [mm] (along the rod)",
                title=title if title is not None else f"pose ({state[0]:.1f} mm, {state[1]:.1f} mm, {state[2]:.2f} rad)")
         return ax

@@ -34,11 +34,13 @@ def bounded_worlds() -> dict:
 
 def bound_row(world: str, knows: str, representative: str, quick: bool, progress: bool = False) -> dict:
     """One bound: the ideal controller that `knows`, on `world`'s protocol (bounded_worlds):
-    the share of trials that reached the goal, the mean final pose error, the mean steps survived."""
+    the share of trials that reached the goal, the mean final pose error (and its unit), the mean
+    steps survived."""
     protocol, settings = bounded_worlds()[world]
     options = protocol.BOUND_TRIALS_QUICK if quick else protocol.BOUND_TRIALS
-    trials = protocol.ideal_trials(make_env(protocol.WORLD, **settings), knows, representative, **options)
-    return {"reached": protocol.reached(trials), "error": float(trials.errors.mean()),
+    env = make_env(protocol.WORLD, **settings)
+    trials = protocol.ideal_trials(env, knows, representative, **options)
+    return {"reached": protocol.reached(trials), "error": float(trials.errors.mean()), "unit": env.error_unit,
             "steps": float(trials.steps.mean()), **options}
 
 
