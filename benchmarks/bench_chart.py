@@ -1,0 +1,67 @@
+"""What a training change puts into a rod model's chart: train one model of a recipe with some
+training options replaced, then print the chart measure (analysis.chart_measure: R^2 of x, y and
+theta from the latent over the trajectories that show each, the R^2 of y's change where none does,
+B's column norms) and latent LQR on fresh starts (not the protocol's), within 5 mm, for R = 0.1 I
+and 0.01 I. One JSON line per run. Each try of docs/chart.md is one of these commands.
+
+    python benchmarks/bench_chart.py rod_collar_bubbles vad '{"w_inv": 10.0}'
+    python benchmarks/bench_chart.py rod_collar_bubbles vad '{}' '{"latent_dim": 6}'
+    python benchmarks/bench_chart.py rod_collar_bubbles vad '{}' '{}' --from-pose
+
+`--from-pose` starts the codebook at the true pose, standardised per coordinate: a diagnostic
+(does training keep a chart that carries y?), not a method, since it uses the states.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+import torch
+
+from tvad_mini.models.latent_models import make_model
+from tvad_mini.protocols import rod
+from tvad_mini.recipes import recipe, recipe_chart_measure, recipe_env, recipe_part
+from tvad_mini.training import TrainConfig, train
+
+STARTS = {"n_trials": 50, "seed": 7}      # fresh starts: the protocol's are seed 0
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("recipe")
+    parser.add_argument("kind")
+    parser.add_argument("train", nargs="?", default="{}", help="training options that replace the recipe's (JSON)")
+    parser.add_argument("config", nargs="?", default="{}", help="model settings that replace the recipe's (JSON)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--from-pose", action="store_true", help="start the codebook at the standardised true pose")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    train_options, config = json.loads(args.train), json.loads(args.config)
+    spec, env, data = recipe(args.recipe, args.kind, args.seed), recipe_env(args.recipe), recipe_part(args.recipe, "train")
+    model = make_model(args.kind, env, **{"init_seed": args.seed, **spec["config"], **config})
+    if args.from_pose:
+        if not model.decoder_only:
+            parser.error("--from-pose needs a decoder-only kind (ad or vad)")
+        model.attach_training_data(torch.as_tensor(data.obs, dtype=torch.float32),
+                                   torch.as_tensor(data.actions, dtype=torch.float32))
+        states = data.states.reshape(-1, data.states.shape[-1])
+        with torch.no_grad():
+            model.codebook.mean.copy_(torch.as_tensor((states - states.mean(0)) / states.std(0), dtype=torch.float32))
+    start = time.perf_counter()
+    train(model, data, seed=args.seed, progress=False, config=TrainConfig.make(**{**spec["train"], **train_options}))
+    seconds = time.perf_counter() - start
+    measure = recipe_chart_measure(model, args.recipe)
+    row = {"recipe": args.recipe, "kind": args.kind, "seed": args.seed, "train": train_options, "config": config,
+           "from_pose": args.from_pose, "train_s": round(seconds),
+           "r2_trajectories": [round(measure[j]["trajectories"], 3) for j in range(3)],
+           "r2_change_y": round(measure[1]["change"], 3), "B_columns": [round(b, 3) for b in measure["B_columns"]]}
+    for r in (0.1, 0.01):
+        trials = rod.lqr_trials(env, model, r=r, **STARTS)
+        row[f"within_5mm_r{r:g}"] = round(float(np.mean(trials.errors <= rod.TOLERANCE_MM)), 2)
+    print(json.dumps(row), flush=True)
+
+
+if __name__ == "__main__":
+    main()
