@@ -209,4 +209,9 @@ def test_training_shown_is_computed_once_and_kept_in_the_cache(tmp_path, monkeyp
     path.write_bytes(b"not a numpy file")
     with pytest.warns(UserWarning, match="is damaged"):
         assert np.array_equal(recipes.training_shown("moving_block"), first)
-    assert len(calls) == 2
+    np.save(path, first[:5])
+    with pytest.warns(UserWarning, match="not bool"):
+        assert np.array_equal(recipes.training_shown("moving_block"), first)
+    assert len(calls) == 3
+    with pytest.raises(ValueError, match="part must be 'train' or 'test'"):
+        recipes.recipe_part("moving_block", "validation")

@@ -97,6 +97,8 @@ def recipe_env(name: str):
 
 def recipe_part(name: str, part: str) -> Trajectories:
     """The "train" or "test" trajectories of recipe `name`, collected from its world."""
+    if part not in ("train", "test"):
+        raise ValueError(f"part must be 'train' or 'test', got {part!r}")
     env, d = recipe_env(name), known(name)["data"]
     return collect(env, d[part]["n_traj"], d[part]["horizon"], d[part]["seed"], policy=d["policy"])
 
@@ -113,13 +115,18 @@ def training_shown(name: str) -> np.ndarray:
     named by a hash of the recipe's world and data and the library version."""
     key = json.dumps({"world": known(name)["world"], "data": known(name)["data"], "version": __version__}, sort_keys=True)
     path = cache_dir() / f"{name}-shown-{hashlib.sha256(key.encode()).hexdigest()[:16]}.npy"
+    states = recipe_part(name, "train").states
+    states = states.reshape(-1, states.shape[-1])
     if path.exists():
         try:
-            return np.load(path, allow_pickle=False)
+            seen = np.load(path, allow_pickle=False)
+            if seen.shape == states.shape and seen.dtype == bool:
+                return seen
+            warnings.warn(f"{path} holds {seen.dtype} {seen.shape}, not bool {states.shape}; computing it again",
+                          stacklevel=2)
         except (OSError, ValueError) as err:
             warnings.warn(f"{path} is damaged ({err}); computing it again", stacklevel=2)
-    train_states = recipe_part(name, "train").states
-    seen = shown(recipe_env(name), train_states.reshape(-1, train_states.shape[-1]))
+    seen = shown(recipe_env(name), states)
     check_cache_writable(path.parent)
     path.parent.mkdir(parents=True, exist_ok=True)
     with atomic_write(path) as file:
