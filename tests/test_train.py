@@ -25,6 +25,11 @@ def test_same_seed_same_weights(kind, env, data):
     assert model.history == history and all(isinstance(v, float) for v in history["loss"])
     for name in weights[0]:
         assert torch.equal(weights[0][name], weights[1][name]), name
+    # the inverse-dynamics term is computed, weighed and recorded only where it has a weight
+    inverse = train(make_model(kind, env, hidden=16), data, seed=5, progress=False, steps=4, batch_size=16, w_inv=2.0)
+    assert set(inverse) == {"loss", "rec", "pred", "cons", "reg", "inv"} and inverse["inv"][0] > 0
+    assert inverse["loss"][0] == pytest.approx(sum(w * inverse[name][0] for name, w in
+                                                   (("rec", 1), ("pred", 1), ("cons", 1), ("reg", 1e-3), ("inv", 2))))
 
 
 def test_different_seed_different_codebook(env, data):

@@ -81,7 +81,8 @@ def train(model: LatentModel, data: Trajectories, seed: int = 0, progress: bool 
 
     config: a TrainConfig (default TrainConfig()), with `overrides` (its field names)
     replacing some fields. The same model, data and seed give identical weights.
-    Returns the history {"loss", "rec", "pred", "cons", "reg": list of floats, one per step},
+    Returns the history {"loss", "rec", "pred", "cons", "reg" (and "inv" where w_inv > 0): list of
+    floats, one per step},
     also kept as `model.history` (saved with the model).
     """
     cfg = (config or TrainConfig()).replace(**overrides)
@@ -92,8 +93,9 @@ def train(model: LatentModel, data: Trajectories, seed: int = 0, progress: bool 
     n_all, t_all = windows(data.n_traj, data.horizon, k)
     batch = len(n_all) if cfg.batch_size is None else min(cfg.batch_size, len(n_all))
     per_epoch = math.ceil(len(n_all) / batch)
-    weights = {name: getattr(cfg, f"w_{name}") for name in TERMS}
-    history = {name: [] for name in ("loss", *TERMS)}
+    terms_used = (*TERMS, "inv") if cfg.w_inv > 0 else TERMS
+    weights = {name: getattr(cfg, f"w_{name}") for name in terms_used}
+    history = {name: [] for name in ("loss", *terms_used)}
     with torch.random.fork_rng():
         torch.manual_seed(seed)
         if model.decoder_only and not same_obs(model, obs):
@@ -107,16 +109,17 @@ def train(model: LatentModel, data: Trajectories, seed: int = 0, progress: bool 
                 order = torch.randperm(len(n_all))
             pick = order[(step % per_epoch) * batch:(step % per_epoch + 1) * batch]
             n, t = n_all[pick, None], t_all[pick, None] + torch.arange(k + 1)   # (b, 1), (b, k+1)
-            terms = loss_terms(model, obs[n, t], actions[n, t[:, :-1]], n * (data.horizon + 1) + t, cfg.n_samples)
+            terms = loss_terms(model, obs[n, t], actions[n, t[:, :-1]], n * (data.horizon + 1) + t, cfg.n_samples,
+                               inverse=cfg.w_inv > 0)
             check_finite(terms, step)
-            loss = sum(weights[name] * terms[name] for name in TERMS)
+            loss = sum(weights[name] * terms[name] for name in terms_used)
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             optimizer.step()
             if schedule is not None:
                 schedule.step()
             history["loss"].append(loss.item())
-            for name in TERMS:
+            for name in terms_used:
                 history[name].append(terms[name].item())
     model.eval()
     model.history = history

@@ -15,7 +15,7 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
-TERMS = ("rec", "pred", "cons", "reg", "inv")
+TERMS = ("rec", "pred", "cons", "reg")      # the paper's; "inv" is added where it is weighted
 
 
 def bce(logits: torch.Tensor, target: torch.Tensor, obs_ndim: int) -> torch.Tensor:
@@ -44,8 +44,9 @@ def propagated_diag_kl(A: torch.Tensor, mean_hat: torch.Tensor, log_var: torch.T
     return 0.5 * (trace + mahalanobis - A.shape[-1] + log_det_ratio)
 
 
-def loss_terms(model, obs: torch.Tensor, actions: torch.Tensor, index: torch.Tensor, n_samples: int = 1) -> dict:
-    """The four loss terms on a batch of windows of k transitions.
+def loss_terms(model, obs: torch.Tensor, actions: torch.Tensor, index: torch.Tensor, n_samples: int = 1,
+               inverse: bool = False) -> dict:
+    """The four loss terms (TERMS) on a batch of windows of k transitions, and "inv" with `inverse`.
 
     obs (B, k+1, *obs_shape) x_t..x_{t+k}; actions (B, k, n_u) u_t..u_{t+k-1};
     index (B, k+1) codebook entries of those states. Returns {term: scalar tensor}.
@@ -53,7 +54,9 @@ def loss_terms(model, obs: torch.Tensor, actions: torch.Tensor, index: torch.Ten
     mean, log_var = model.posterior(obs[:, :2], index[:, :2])   # (B, 2, n_z) each
     terms = (variational_terms(model, obs, actions, mean, log_var, n_samples) if model.variational
              else deterministic_terms(model, obs, actions, mean))
-    return {**terms, "inv": inverse_dynamics(model, mean[:, 0], mean[:, 1], actions[:, 0])}
+    if inverse:
+        terms["inv"] = inverse_dynamics(model, mean[:, 0], mean[:, 1], actions[:, 0])
+    return terms
 
 
 def inverse_dynamics(model, z_t: torch.Tensor, z_next: torch.Tensor, u_t: torch.Tensor) -> torch.Tensor:
