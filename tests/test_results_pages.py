@@ -64,11 +64,7 @@ def test_docs_needs_the_full_protocol_and_a_folder(tmp_path, capsys):
 
 
 def test_every_results_page_is_current():
-    """A page older than its protocol or the recipes fails, naming the command that writes it
-    again. A task whose page has not been written yet is reported as skipped, not passed."""
+    """Every task has its page, measured with the current protocol and recipes; a missing or
+    older page fails, naming the command that writes it (again)."""
     stale = results_pages.stale_pages(tasks())
-    older = {name: problem for name, problem in stale.items() if "is missing" not in problem}
-    assert not older, "\n".join(older.values())
-    missing = sorted(set(stale) - set(older))
-    if missing:
-        pytest.skip(f"no results page yet for {missing}: " + "; ".join(stale[name] for name in missing))
+    assert not stale, "\n".join(stale.values())
