@@ -1,12 +1,15 @@
 """What a training change puts into a rod model's chart: train one model of a recipe with some
 training options replaced, then print the chart measure (analysis.chart_measure: R^2 of x, y and
 theta from the latent over the trajectories that show each, the R^2 of y's change where none does,
-B's column norms) and latent LQR on fresh starts (not the protocol's), within 5 mm, for R = 0.1 I
-and 0.01 I. One JSON line per run. Each try of docs/chart.md is one of these commands.
+B's column norms) and latent LQR on fresh starts (not the protocol's), within 5 mm: with the
+protocol's weights Q = I and R = r I for r = 0.1 and 0.01, and with the scale-free weights of
+control.spread_weights for r = 0.01, 0.1 and 1. One JSON line per run. Each try of docs/chart.md
+is one of these commands.
 
     python benchmarks/bench_chart.py rod_collar_bubbles vad '{"w_inv": 10.0}'
     python benchmarks/bench_chart.py rod_collar_bubbles vad '{}' '{"latent_dim": 6}'
     python benchmarks/bench_chart.py rod_collar_bubbles vad '{}' '{}' --from-pose
+    python benchmarks/bench_chart.py rod_collar_bubbles ad '{"rollout_codebook": true}' --seed 1
 
 `--from-pose` starts the codebook at the true pose, standardised per coordinate: a diagnostic
 (does training keep a chart that carries y?), not a method, since it uses the states.
@@ -20,10 +23,13 @@ import time
 import numpy as np
 import torch
 
+from tvad_mini.analysis.latents import training_latents
+from tvad_mini.control import LQR, spread_weights
 from tvad_mini.models.latent_models import make_model
 from tvad_mini.protocols import rod
 from tvad_mini.recipes import recipe, recipe_chart_measure, recipe_env, recipe_part
 from tvad_mini.training import TrainConfig, train
+from tvad_mini.trials import control_trials
 
 STARTS = {"n_trials": 50, "seed": 7}      # fresh starts: the protocol's are seed 0
 
@@ -60,6 +66,11 @@ def main() -> None:
     for r in (0.1, 0.01):
         trials = rod.lqr_trials(env, model, r=r, **STARTS)
         row[f"within_5mm_r{r:g}"] = round(float(np.mean(trials.errors <= rod.TOLERANCE_MM)), 2)
+    latents = training_latents(model, data)
+    for r in (0.01, 0.1, 1.0):
+        controller = LQR(model, *spread_weights(latents, env.action_low, env.action_high, r))
+        trials = control_trials(env, model, controller, STARTS["n_trials"], rod.TABLE2["steps"], STARTS["seed"])
+        row[f"within_5mm_spread_r{r:g}"] = round(float(np.mean(trials.errors <= rod.TOLERANCE_MM)), 2)
     print(json.dumps(row), flush=True)
 
 

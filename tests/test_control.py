@@ -121,3 +121,26 @@ def test_mpc_respects_the_box_and_reuses_its_problem():
     assert mpc.problem(4).problem is problem and problem.is_dpp()
     with pytest.raises(ValueError, match="horizon"):
         MPC(model(A_RANDOM, B_RANDOM), horizon=0)
+
+
+def test_spread_weights_make_the_lqr_independent_of_the_latents_scale():
+    from tvad_mini.control import spread_weights
+    rng = np.random.default_rng(0)
+    A, B = np.eye(3) + 0.05 * rng.standard_normal((3, 3)), rng.standard_normal((3, 2))
+    latents, low, high = rng.standard_normal((200, 3)) * [1.0, 5.0, 0.1], np.array([-6.0, -0.3]), np.array([6.0, 0.3])
+    z, goal = rng.standard_normal((4, 3)), np.zeros((1, 3))
+    K, _ = latent_lqr(A, B, *spread_weights(latents, low, high, r=0.5))
+    M = rng.standard_normal((3, 3)) + 3 * np.eye(3)                 # any invertible change of chart
+    K2, _ = latent_lqr(M @ A @ np.linalg.inv(M), M @ B, *spread_weights(latents @ M.T, low, high, r=0.5))
+    assert np.allclose(K2 @ M, K, atol=1e-8)                        # the same actions -K (z - goal)
+    unit = np.array([1.0, 1000.0])                                  # the second action in mrad
+    K3, _ = latent_lqr(A, B / unit, *spread_weights(latents, low * unit, high * unit, r=0.5))
+    assert np.allclose(K3 / unit[:, None], K, atol=1e-8)
+    with pytest.raises(ValueError, match="latents must hold more than n_z"):
+        spread_weights(latents[:3], low, high)
+    with pytest.raises(ValueError, match="covariance is singular"):
+        spread_weights(np.column_stack([latents[:, :2], np.zeros(200)]), low, high)
+    with pytest.raises(ValueError, match="positive width"):
+        spread_weights(latents, [-1.0, 0.0], [1.0, 0.0])
+    with pytest.raises(ValueError, match="r must be"):
+        spread_weights(latents, low, high, r=0.0)

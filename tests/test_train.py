@@ -47,6 +47,29 @@ def test_codebook_indexes_every_training_state(env, data):
     assert model.codebook.log_var.shape == (len(model.codebook), 2)
 
 
+@pytest.mark.parametrize("kind", ["ad", "vad"])
+def test_rollout_codebook_moves_every_trajectory_as_its_actions_say(kind, env, data):
+    model = make_model(kind, env, hidden=16)
+    history = train(model, data, seed=3, progress=False, steps=20, batch_size=16, rollout_steps=2, rollout_codebook=True)
+    assert type(model.codebook) is tv.models.codebook.Codebook          # stored and searched as a plain codebook
+    z = model.codebook.mean.reshape(data.n_traj, data.horizon + 1, -1)
+    with torch.no_grad():
+        stepped = model.dynamics(z[:, :-1], torch.as_tensor(data.actions, dtype=torch.float32))
+    assert torch.allclose(z[:, 1:], stepped, atol=1e-5)                 # the final (A, B), not the starting ones
+    assert not torch.allclose(model.A, torch.eye(len(model.A)))
+    if kind == "ad":
+        assert max(history["cons"]) < 1e-9
+    # the same seed gives the same weights
+    again = make_model(kind, env, hidden=16)
+    train(again, data, seed=3, progress=False, steps=20, batch_size=16, rollout_steps=2, rollout_codebook=True)
+    assert all(torch.equal(a, b) for a, b in zip(model.state_dict().values(), again.state_dict().values()))
+
+
+def test_rollout_codebook_is_refused_for_an_encoder(env, data):
+    with pytest.raises(ValueError, match="rollout_codebook is for the decoder-only models.*not ae"):
+        train(make_model("ae", env, hidden=16), data, progress=False, steps=1, rollout_codebook=True)
+
+
 def test_loss_decreases(env, data):
     model = make_model("ae", env, hidden=32)
     history = train(model, data, progress=False, steps=120, lr=3e-3, batch_size=None)

@@ -60,6 +60,28 @@ def action_box(low, high, n_u: int) -> tuple[np.ndarray, np.ndarray]:
     return low, high
 
 
+def spread_weights(latents, action_low, action_high, r: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """Q, R that do not depend on the latent's arbitrary scale (Bryson's rule, in the latent's
+    own metric): Q = Sigma^-1 / n_z with Sigma the covariance of the training latents
+    (C, n_z), and R = r diag(2 / (high - low))^2 / n_u, each action in units of its box's
+    half-width. Mapping the latent by any invertible M (z -> M z, so A -> M A M^-1, B -> M B,
+    Sigma -> M Sigma M^T) or changing an action's unit leaves the LQR's actions unchanged."""
+    latents = as_array(latents, "latents", ("C", "n_z"))
+    if len(latents) <= latents.shape[1]:
+        raise ValueError(f"latents must hold more than n_z = {latents.shape[1]} rows for a covariance, got {len(latents)}")
+    n_z = latents.shape[1]
+    low, high = action_box(action_low, action_high, np.size(action_low))
+    if np.any(high <= low):
+        raise ValueError(f"every action must have a box of positive width, got low {low} and high {high}")
+    if not (np.isfinite(r) and r > 0):
+        raise ValueError(f"r must be a finite number > 0, got {r!r}")
+    spread = np.cov(latents, rowvar=False).reshape(n_z, n_z)
+    if np.linalg.matrix_rank(spread) < n_z:
+        raise ValueError("the latents' covariance is singular: some latent direction never varies")
+    Q = np.linalg.inv(spread) / n_z
+    return (Q + Q.T) / 2, r * np.diag((2.0 / (high - low)) ** 2) / len(low)
+
+
 def latent_lqr(A, B, Q, R) -> tuple[np.ndarray, np.ndarray]:
     """K, S = latent_lqr(A, B, Q, R): the infinite-horizon discrete LQR gain and cost-to-go.
 

@@ -3,7 +3,9 @@
 Each step draws a minibatch of windows (trajectory n, start t) of `rollout_steps`
 transitions from all N * (T + 1 - k) windows, without any per-sample Python loop.
 The codebook of AD/VAD (one entry per training state n * (T + 1) + t) has its own
-learning rate in its own optimiser parameter group.
+learning rate in its own optimiser parameter group. With `rollout_codebook` only each
+trajectory's first entry is free and the others are rolled out from it by the model's (A, B)
+(models.codebook.RolloutCodebook), so the chart moves with every action.
 """
 from __future__ import annotations
 
@@ -15,6 +17,7 @@ import torch
 from tqdm.auto import tqdm
 
 from .data import Trajectories
+from .models.codebook import RolloutCodebook
 from .models.latent_models import LatentModel
 from .models.loss import TERMS, loss_terms
 from .settings import Settings, count, flag, positive, real
@@ -36,6 +39,7 @@ class TrainConfig(Settings):
     w_inv: float = real(0.0, minimum=0.0)            # inverse dynamics (models.loss.inverse_dynamics)
     n_samples: int = count(1)                         # M reparameterised samples (E2C/VAD)
     rollout_steps: int = count(1)                     # k: prediction loss on k-step rollouts of (A, B)
+    rollout_codebook: bool = flag(False)              # AD/VAD: entries rolled out from per-trajectory starts
 
 
 def check_data(model: LatentModel, data: Trajectories, rollout_steps: int) -> None:
@@ -86,44 +90,61 @@ def train(model: LatentModel, data: Trajectories, seed: int = 0, progress: bool 
     also kept as `model.history` (saved with the model).
     """
     cfg = (config or TrainConfig()).replace(**overrides)
-    k = cfg.rollout_steps
-    check_data(model, data, k)
+    check_data(model, data, cfg.rollout_steps)
+    if cfg.rollout_codebook and not model.decoder_only:
+        raise ValueError(f"rollout_codebook is for the decoder-only models (ad, vad), not {model.kind}: "
+                         "an encoder has no codebook")
     obs = torch.as_tensor(data.obs, dtype=torch.float32)                     # (N, T+1, *obs_shape)
     actions = torch.as_tensor(data.actions, dtype=torch.float32)             # (N, T, n_u)
-    n_all, t_all = windows(data.n_traj, data.horizon, k)
-    batch = len(n_all) if cfg.batch_size is None else min(cfg.batch_size, len(n_all))
-    per_epoch = math.ceil(len(n_all) / batch)
     terms_used = (*TERMS, "inv") if cfg.w_inv > 0 else TERMS
-    weights = {name: getattr(cfg, f"w_{name}") for name in terms_used}
     history = {name: [] for name in ("loss", *terms_used)}
     with torch.random.fork_rng():
         torch.manual_seed(seed)
         if model.decoder_only and not same_obs(model, obs):
             model.attach_training_data(obs, actions)
-        optimizer = optimizer_for(model, cfg)
-        schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, cfg.steps) if cfg.cosine else None
-        model.train()
-        # one bar update a second: a faster bar floods a notebook kernel's output channel while it trains
-        for step in tqdm(range(cfg.steps), disable=not progress, desc=f"train {model.kind}", mininterval=1.0):
-            if step % per_epoch == 0:
-                order = torch.randperm(len(n_all))
-            pick = order[(step % per_epoch) * batch:(step % per_epoch + 1) * batch]
-            n, t = n_all[pick, None], t_all[pick, None] + torch.arange(k + 1)   # (b, 1), (b, k+1)
-            terms = loss_terms(model, obs[n, t], actions[n, t[:, :-1]], n * (data.horizon + 1) + t, cfg.n_samples,
-                               inverse=cfg.w_inv > 0)
-            check_finite(terms, step)
-            loss = sum(weights[name] * terms[name] for name in terms_used)
-            optimizer.zero_grad(set_to_none=True)
-            loss.backward()
-            optimizer.step()
-            if schedule is not None:
-                schedule.step()
-            history["loss"].append(loss.item())
-            for name in terms_used:
-                history[name].append(terms[name].item())
+        if cfg.rollout_codebook:
+            model.codebook = RolloutCodebook(model.codebook, actions, model.dynamics)
+        try:
+            fit(model, data, obs, actions, cfg, progress, history)
+        finally:
+            if cfg.rollout_codebook:
+                model.codebook = model.codebook.entries()
     model.eval()
     model.history = history
     return history
+
+
+def fit(model: LatentModel, data: Trajectories, obs: torch.Tensor, actions: torch.Tensor, cfg: TrainConfig,
+        progress: bool, history: dict) -> None:
+    """The optimiser loop of `train`: cfg.steps Adam steps on minibatches of windows, each
+    step's weighted loss and terms appended to `history` (its keys: "loss" and the terms)."""
+    k = cfg.rollout_steps
+    n_all, t_all = windows(data.n_traj, data.horizon, k)
+    batch = len(n_all) if cfg.batch_size is None else min(cfg.batch_size, len(n_all))
+    per_epoch = math.ceil(len(n_all) / batch)
+    terms_used = [name for name in history if name != "loss"]
+    weights = {name: getattr(cfg, f"w_{name}") for name in terms_used}
+    optimizer = optimizer_for(model, cfg)
+    schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, cfg.steps) if cfg.cosine else None
+    model.train()
+    # one bar update a second: a faster bar floods a notebook kernel's output channel while it trains
+    for step in tqdm(range(cfg.steps), disable=not progress, desc=f"train {model.kind}", mininterval=1.0):
+        if step % per_epoch == 0:
+            order = torch.randperm(len(n_all))
+        pick = order[(step % per_epoch) * batch:(step % per_epoch + 1) * batch]
+        n, t = n_all[pick, None], t_all[pick, None] + torch.arange(k + 1)   # (b, 1), (b, k+1)
+        terms = loss_terms(model, obs[n, t], actions[n, t[:, :-1]], n * (data.horizon + 1) + t, cfg.n_samples,
+                           inverse=cfg.w_inv > 0)
+        check_finite(terms, step)
+        loss = sum(weights[name] * terms[name] for name in terms_used)
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        optimizer.step()
+        if schedule is not None:
+            schedule.step()
+        history["loss"].append(loss.item())
+        for name in terms_used:
+            history[name].append(terms[name].item())
 
 
 def same_obs(model: LatentModel, obs: torch.Tensor) -> bool:

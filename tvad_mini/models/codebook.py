@@ -33,3 +33,43 @@ class Codebook(nn.Module):
         """Per-dimension (min, max, std) of the entries' latents (means for VAD), each (n_z,)."""
         z = self.mean.detach()
         return z.min(0).values, z.max(0).values, z.std(0)
+
+
+class RolloutCodebook(Codebook):
+    """A codebook whose entries are each training trajectory's first entry rolled forward by
+    the model's own dynamics: z_{n,t+1} = A z_{n,t} + B u_{n,t}. Only the N starts (N, n_z)
+    (and, variational, every entry's log-variance) are free, so every trajectory moves in the
+    latent exactly as its actions say, also where the observation does not change, and the
+    consistency term is zero. A training-time form: `entries()` gives the plain Codebook.
+
+    `dynamics` (models.dynamics.LinearDynamics) is held by reference, not as a submodule, so
+    its A and B stay in the model's own parameter group; actions (N, T, n_u).
+    """
+
+    def __init__(self, codebook: Codebook, actions: torch.Tensor, dynamics: nn.Module):
+        nn.Module.__init__(self)
+        n, t = actions.shape[:2]
+        if len(codebook) != n * (t + 1):
+            raise ValueError(f"the codebook has {len(codebook)} entries, not one per state of {n} trajectories "
+                             f"of {t} steps ({n * (t + 1)})")
+        self.start = nn.Parameter(codebook.mean.detach().reshape(n, t + 1, -1)[:, 0].clone())
+        self.log_var = None if codebook.log_var is None else nn.Parameter(codebook.log_var.detach().clone())
+        self.register_buffer("obs", codebook.obs)
+        self.register_buffer("actions", actions.detach().to(torch.float32).clone())
+        self.__dict__["dynamics"] = dynamics
+
+    @property
+    def mean(self) -> torch.Tensor:
+        """(C, n_z) every entry, rolled out from the starts (entry n * (T + 1) + t)."""
+        path = self.dynamics.rollout(self.start, self.actions)                    # (N, T, n_z)
+        return torch.cat([self.start[:, None], path], dim=1).reshape(-1, self.start.shape[-1])
+
+    def forward(self, index: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:
+        return self.mean[index], None if self.log_var is None else self.log_var[index]
+
+    def entries(self) -> Codebook:
+        """The plain Codebook of the current entries (and log-variances)."""
+        plain = Codebook(self.mean.detach(), self.obs)
+        if self.log_var is not None:
+            plain.log_var = nn.Parameter(self.log_var.detach().clone())
+        return plain
