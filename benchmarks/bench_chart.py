@@ -3,7 +3,7 @@ training options replaced, then print the chart measure (analysis.chart_measure:
 theta from the latent over the trajectories that show each, the R^2 of y's change where none does,
 B's column norms) and latent LQR on fresh starts (not the protocol's), within 5 mm: with the
 protocol's weights Q = I and R = r I for r = 0.1 and 0.01, and with the scale-free weights of
-control.spread_weights for r = 0.01, 0.1 and 1. One JSON line per run. Each try of docs/chart.md
+control.spread_weights for r = 0.01, 0.1 and 1. One JSON line per run; each try in issue 32's notes
 is one of these commands.
 
     python benchmarks/bench_chart.py rod_collar_bubbles vad '{"w_inv": 10.0}'
@@ -42,6 +42,7 @@ def main() -> None:
     parser.add_argument("config", nargs="?", default="{}", help="model settings that replace the recipe's (JSON)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--from-pose", action="store_true", help="start the codebook at the standardised true pose")
+    parser.add_argument("--save", metavar="PATH", help="also save the trained model there (to look at its chart)")
     args = parser.parse_args()
     torch.set_num_threads(1)
     train_options, config = json.loads(args.train), json.loads(args.config)
@@ -58,6 +59,8 @@ def main() -> None:
     start = time.perf_counter()
     train(model, data, seed=args.seed, progress=False, config=TrainConfig.make(**{**spec["train"], **train_options}))
     seconds = time.perf_counter() - start
+    if args.save:
+        model.save(args.save)
     measure = recipe_chart_measure(model, args.recipe)
     row = {"recipe": args.recipe, "kind": args.kind, "seed": args.seed, "train": train_options, "config": config,
            "from_pose": args.from_pose, "train_s": round(seconds),
@@ -66,6 +69,7 @@ def main() -> None:
     for r in (0.1, 0.01):
         trials = rod.lqr_trials(env, model, r=r, **STARTS)
         row[f"within_5mm_r{r:g}"] = round(float(np.mean(trials.errors <= rod.TOLERANCE_MM)), 2)
+        row[f"mean_error_mm_r{r:g}"] = round(float(np.mean(trials.errors)), 2)
     latents = training_latents(model, data)
     for r in (0.01, 0.1, 1.0):
         controller = LQR(model, *spread_weights(latents, env.action_low, env.action_high, r))

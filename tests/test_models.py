@@ -60,7 +60,8 @@ def test_make_model_errors(env):
 
 @pytest.mark.parametrize("config, name", [({"latent_dim": 2.5}, "latent_dim"), ({"layers": -1}, "layers"),
                                           ({"hidden": 0}, "hidden"), ({"init_log_var": float("nan")}, "init_log_var"),
-                                          ({"codebook_init_scale": -1.0}, "codebook_init_scale")])
+                                          ({"codebook_init_scale": -1.0}, "codebook_init_scale"),
+                                          ({"action_step": 0.0}, "action_step"), ({"action_step": "1"}, "action_step")])
 def test_make_model_refuses_bad_values(env, config, name):
     with pytest.raises(ValueError, match=name):
         make_model("vad", env, **config)
@@ -162,6 +163,20 @@ def test_save_load_round_trip(kind, trained, tmp_path, env):
     if model.decoder_only:
         assert torch.equal(loaded.train_obs, model.train_obs)
         assert len(loaded.codebook) == 6 * 6
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_action_step_fixes_the_norm_of_each_column_of_B(kind, env, data, tmp_path):
+    model = make_model(kind, env, hidden=16, action_step=0.5)
+    before = model.B.detach().clone()
+    train(model, data, progress=False, steps=5, batch_size=8, lr=0.1)
+    assert not torch.allclose(model.B, before)
+    half_width = (env.action_high - env.action_low) / 2
+    assert np.allclose(model.B.detach().norm(dim=0).numpy(), 0.5 / half_width)      # trained: only the directions move
+    assert "dynamics.B_direction" in model.state_dict() and "dynamics.B" not in model.state_dict()
+    model.save(tmp_path / "m.pt")
+    assert torch.equal(load_model(tmp_path / "m.pt").B, model.B) and load_model(tmp_path / "m.pt").config.action_step == 0.5
+    assert "dynamics.B" in make_model(kind, env, hidden=16).state_dict()           # without it, B itself is learned
 
 
 def test_untrained_model_has_empty_history(env, tmp_path):

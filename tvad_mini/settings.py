@@ -60,9 +60,10 @@ def real(default: float, minimum: float | None = None, strict: bool = False):
     return _rule(default, lambda name, value: check_real(name, value, minimum, strict))
 
 
-def positive(default: float):
-    """A finite number field > 0."""
-    return real(default, 0.0, strict=True)
+def positive(default: float | None, optional: bool = False):
+    """A finite number field > 0 (None also allowed when optional)."""
+    return _rule(default, lambda name, value: None if value is None and optional
+                 else check_real(name, value, 0.0, strict=True))
 
 
 def flag(default: bool):

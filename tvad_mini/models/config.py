@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..settings import Settings, count, real
+from ..settings import Settings, count, positive, real
 
 
 @dataclass(frozen=True)
@@ -58,6 +58,7 @@ class ModelConfig(Settings):
     hidden: int = count(128)                               # width of the hidden layers
     layers: int = count(2)                                 # hidden layers of the decoder and encoder
     init_seed: int = count(0, minimum=0)                   # the initial weights are a function of it
+    action_step: float | None = positive(None, optional=True)   # None: B free; else |B column j| = step / half-width j
 
 
 @dataclass(frozen=True)

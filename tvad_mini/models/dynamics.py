@@ -13,12 +13,31 @@ COV_JITTER = 1e-6  # added to the diagonal of A Sigma A^T so it stays positive d
 
 
 class LinearDynamics(nn.Module):
-    """A (n_z, n_z) starts at the identity, B (n_z, n_u) small and random."""
+    """A (n_z, n_z) starts at the identity, B (n_z, n_u) small and random.
 
-    def __init__(self, latent_dim: int, action_dim: int, b_scale: float = 0.1):
+    With `column_norms` (n_u,), B's columns have those norms and only their directions are
+    learned (`B_direction`): no action's move can shrink to nothing, however little the
+    observation shows of it, and the latent's scale is fixed by the actions.
+    """
+
+    def __init__(self, latent_dim: int, action_dim: int, b_scale: float = 0.1, column_norms=None):
         super().__init__()
         self.A = nn.Parameter(torch.eye(latent_dim))
-        self.B = nn.Parameter(b_scale * torch.randn(latent_dim, action_dim))
+        start = b_scale * torch.randn(latent_dim, action_dim)
+        if column_norms is None:
+            self.B = nn.Parameter(start)
+        else:
+            self.B_direction = nn.Parameter(start)
+            self.register_buffer("column_norms", torch.as_tensor(column_norms, dtype=torch.float32).reshape(action_dim))
+
+    @property
+    def B(self) -> torch.Tensor:
+        """(n_z, n_u): the parameter itself, or its directions scaled to column_norms."""
+        if "B_direction" in self._parameters:
+            return self.B_direction / self.B_direction.norm(dim=0) * self.column_norms
+        if "B" not in self._parameters:           # while __init__ registers it
+            raise AttributeError("B")
+        return self._parameters["B"]
 
     def forward(self, z: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         """z (..., n_z), u (..., n_u) -> A z + B u (..., n_z)."""

@@ -36,7 +36,8 @@ class LatentModel(nn.Module):
         self.world, self.config = world, config
         self.obs_shape, self.action_dim, self.latent_dim = world.obs_shape, world.action_dim, config.latent_dim
         self.decoder = Decoder(self.latent_dim, self.obs_shape, config.hidden, config.layers)
-        self.dynamics = LinearDynamics(self.latent_dim, self.action_dim)
+        self.dynamics = LinearDynamics(self.latent_dim, self.action_dim, column_norms=None if config.action_step is None
+                                       else config.action_step * 2 / (np.array(world.action_high) - np.array(world.action_low)))
         self.history: dict[str, list[float]] = {}   # training curves, set by tvad_mini.training.train
 
     @property
