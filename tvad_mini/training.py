@@ -85,9 +85,8 @@ def train(model: LatentModel, data: Trajectories, seed: int = 0, progress: bool 
 
     config: a TrainConfig (default TrainConfig()), with `overrides` (its field names)
     replacing some fields. The same model, data and seed give identical weights.
-    Returns the history {"loss", "rec", "pred", "cons", "reg" (and "inv" where w_inv > 0): list of
-    floats, one per step},
-    also kept as `model.history` (saved with the model).
+    Returns the history {"loss", "rec", "pred", "cons", "reg" (and "inv" where w_inv > 0): list
+    of floats, one per step}, also kept as `model.history` (saved with the model).
     """
     cfg = (config or TrainConfig()).replace(**overrides)
     check_data(model, data, cfg.rollout_steps)

@@ -64,9 +64,6 @@ class RolloutCodebook(Codebook):
         path = self.dynamics.rollout(self.start, self.actions)                    # (N, T, n_z)
         return torch.cat([self.start[:, None], path], dim=1).reshape(-1, self.start.shape[-1])
 
-    def forward(self, index: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:
-        return self.mean[index], None if self.log_var is None else self.log_var[index]
-
     def entries(self) -> Codebook:
         """The plain Codebook of the current entries (and log-variances)."""
         plain = Codebook(self.mean.detach(), self.obs)
