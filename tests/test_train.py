@@ -5,6 +5,8 @@ import torch
 
 import tvad_mini as tv
 from tvad_mini.models import make_model
+from tvad_mini.models.codebook import RolloutCodebook
+from tvad_mini.models.start_search import search_starts
 from tvad_mini.recipes import cache_path, recipe, recipe_data
 from tvad_mini.training import train
 
@@ -68,6 +70,38 @@ def test_rollout_codebook_moves_every_trajectory_as_its_actions_say(kind, env, d
 def test_rollout_codebook_is_refused_for_an_encoder(env, data):
     with pytest.raises(ValueError, match="rollout_codebook is for the decoder-only models.*not ae"):
         train(make_model("ae", env, hidden=16), data, progress=False, steps=1, rollout_codebook=True)
+
+
+def test_start_search_brings_a_shifted_trajectory_back_to_the_others(env, data):
+    model = make_model("ad", env, hidden=16)
+    train(model, data, seed=3, progress=False, steps=30, batch_size=16, rollout_codebook=True)
+    codebook = RolloutCodebook(model.codebook, torch.as_tensor(data.actions, dtype=torch.float32), model.dynamics)
+    n_entries = data.horizon + 1
+
+    def gap_to_others() -> float:          # trajectory 0's mean distance to the nearest latent of another
+        z = codebook.mean.detach()
+        return float(torch.cdist(z[:n_entries], z[n_entries:]).min(1).values.mean())
+
+    with torch.no_grad():
+        codebook.start[0] += 100.0
+    shifted = gap_to_others()
+    assert search_starts(model, codebook) >= 1
+    assert gap_to_others() < 0.05 * shifted                              # one of its entries sits on another's again
+    again = RolloutCodebook(model.codebook, torch.as_tensor(data.actions, dtype=torch.float32), model.dynamics)
+    with torch.no_grad():
+        again.start[0] += 100.0
+    search_starts(model, again)
+    assert torch.equal(again.start, codebook.start)                      # deterministic
+
+
+def test_start_search_rounds_come_before_the_steps_and_need_the_rollout_codebook(env, data):
+    model = make_model("vad", env, hidden=16)
+    history = train(model, data, seed=1, progress=False, steps=10, batch_size=16, rollout_codebook=True,
+                    start_search_rounds=2, start_search_steps=5)
+    assert len(history["loss"]) == 2 * 5 + 10
+    assert type(model.codebook) is tv.models.codebook.Codebook
+    with pytest.raises(ValueError, match="start_search_rounds needs rollout_codebook=True"):
+        train(make_model("ad", env, hidden=16), data, progress=False, steps=1, start_search_rounds=1)
 
 
 def test_loss_decreases(env, data):

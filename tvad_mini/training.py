@@ -5,7 +5,9 @@ transitions from all N * (T + 1 - k) windows, without any per-sample Python loop
 The codebook of AD/VAD (one entry per training state n * (T + 1) + t) has its own
 learning rate in its own optimiser parameter group. With `rollout_codebook` only each
 trajectory's first entry is free and the others are rolled out from it by the model's (A, B)
-(models.codebook.RolloutCodebook), so the chart moves with every action.
+(models.codebook.RolloutCodebook), so the chart moves with every action; `start_search_rounds`
+then first runs that many rounds of `start_search_steps` steps, each followed by a search over
+the starts that joins the trajectories into one chart (models.start_search).
 """
 from __future__ import annotations
 
@@ -20,6 +22,7 @@ from .data import Trajectories
 from .models.codebook import RolloutCodebook
 from .models.latent_models import LatentModel
 from .models.loss import TERMS, loss_terms
+from .models.start_search import search_starts
 from .settings import Settings, count, flag, positive, real
 
 
@@ -40,6 +43,8 @@ class TrainConfig(Settings):
     n_samples: int = count(1)                         # M reparameterised samples (E2C/VAD)
     rollout_steps: int = count(1)                     # k: prediction loss on k-step rollouts of (A, B)
     rollout_codebook: bool = flag(False)              # AD/VAD: entries rolled out from per-trajectory starts
+    start_search_rounds: int = count(0, minimum=0)    # with rollout_codebook: rounds of steps + start search
+    start_search_steps: int = count(500)              # steps of each such round (constant lr), before `steps`
 
 
 def check_data(model: LatentModel, data: Trajectories, rollout_steps: int) -> None:
@@ -86,13 +91,16 @@ def train(model: LatentModel, data: Trajectories, seed: int = 0, progress: bool 
     config: a TrainConfig (default TrainConfig()), with `overrides` (its field names)
     replacing some fields. The same model, data and seed give identical weights.
     Returns the history {"loss", "rec", "pred", "cons", "reg" (and "inv" where w_inv > 0): list
-    of floats, one per step}, also kept as `model.history` (saved with the model).
+    of floats, one per step, start_search_rounds * start_search_steps + steps in all}, also kept
+    as `model.history` (saved with the model).
     """
     cfg = (config or TrainConfig()).replace(**overrides)
     check_data(model, data, cfg.rollout_steps)
     if cfg.rollout_codebook and not model.decoder_only:
         raise ValueError(f"rollout_codebook is for the decoder-only models (ad, vad), not {model.kind}: "
                          "an encoder has no codebook")
+    if cfg.start_search_rounds and not cfg.rollout_codebook:
+        raise ValueError("start_search_rounds needs rollout_codebook=True: the search moves each trajectory's start")
     obs = torch.as_tensor(data.obs, dtype=torch.float32)                     # (N, T+1, *obs_shape)
     actions = torch.as_tensor(data.actions, dtype=torch.float32)             # (N, T, n_u)
     terms_used = (*TERMS, "inv") if cfg.w_inv > 0 else TERMS
@@ -104,6 +112,9 @@ def train(model: LatentModel, data: Trajectories, seed: int = 0, progress: bool 
         if cfg.rollout_codebook:
             model.codebook = RolloutCodebook(model.codebook, actions, model.dynamics)
         try:
+            for _ in range(cfg.start_search_rounds):
+                fit(model, data, obs, actions, cfg.replace(steps=cfg.start_search_steps, cosine=False), progress, history)
+                search_starts(model, model.codebook)
             fit(model, data, obs, actions, cfg, progress, history)
         finally:
             if cfg.rollout_codebook:

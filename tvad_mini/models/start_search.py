@@ -1,0 +1,63 @@
+"""A search over the starts of a rollout codebook that joins the trajectories into one chart.
+
+With a RolloutCodebook each training trajectory is a rigid path in the latent, fixed by its
+start. A decoder renders a path equally well wherever it lies along a direction the imprint
+does not show, so gradient training leaves the trajectories on several shifted copies of the
+pose space. The search moves each start to one of a few candidates: its own, and those that put
+one of its entries on the latent of one of the `K_NEAR` training observations nearest to it
+(L2, from other trajectories). A candidate is scored by its whole trajectory's reconstruction
+(BCE, nats) plus `DENSITY_WEIGHT` times the sum over its entries of the mean distance to their
+`K_DENSITY` nearest latents of other trajectories: among equally good copies the shared one wins.
+"""
+from __future__ import annotations
+
+import torch
+
+from .codebook import RolloutCodebook
+from .loss import bce
+
+K_NEAR = 3              # candidates per entry: its nearest observations of other trajectories
+K_DENSITY = 5           # a candidate entry's density: mean distance to its nearest other latents
+DENSITY_WEIGHT = 5.0    # nats of reconstruction per unit of that distance, summed over a trajectory
+CHUNK = 16              # trajectories scored at once (memory: CHUNK * candidates * (T+1) * C floats)
+
+
+@torch.no_grad()
+def search_starts(model, codebook: RolloutCodebook) -> int:
+    """Move each start of `codebook` (the model's, in training form) to its best candidate in
+    place; returns how many starts moved. Deterministic; no gradients."""
+    starts, actions, obs = codebook.start, codebook.actions, codebook.obs
+    n, t1, nd = starts.shape[0], actions.shape[1] + 1, len(model.obs_shape)
+    traj = torch.arange(n).repeat_interleave(t1)                              # (C,) trajectory of each entry
+    flat = obs.reshape(n * t1, -1)
+    gaps = torch.cdist(flat, flat)
+    gaps[traj[:, None] == traj[None, :]] = float("inf")
+    near = gaps.topk(K_NEAR, largest=False).indices                         # (C, K)
+    del gaps
+    # z_{n,t} = A^t c_n + drift_{n,t}: the drift is the rollout of the actions from a zero start
+    A = model.dynamics.A
+    powers = [torch.eye(A.shape[0])]
+    for _ in range(t1 - 1):
+        powers.append(A @ powers[-1])
+    P = torch.stack(powers)                                                   # (T+1, n_z, n_z)
+    drift = torch.cat([torch.zeros(n, 1, starts.shape[1]),
+                       model.dynamics.rollout(torch.zeros_like(starts), actions)], 1)   # (N, T+1, n_z)
+    latents = torch.einsum("tij,nj->nti", P, starts) + drift                # (N, T+1, n_z)
+    every = latents.reshape(n * t1, -1)
+    goal = every[near].reshape(n, t1, K_NEAR, -1) - drift[:, :, None]        # A^t c = target - drift
+    candidates = torch.linalg.solve(P[None, :, None], goal.unsqueeze(-1)).squeeze(-1)   # (N, T+1, K, n_z)
+    candidates = torch.cat([starts[:, None], candidates.reshape(n, t1 * K_NEAR, -1)], 1)  # (N, M, n_z)
+    best = starts.clone()
+    for s in range(0, n, CHUNK):
+        c = candidates[s:s + CHUNK]                                           # (b, M, n_z)
+        paths = torch.einsum("tij,bmj->bmti", P, c) + drift[s:s + CHUNK, None]   # (b, M, T+1, n_z)
+        rec = bce(model.decoder(paths), obs.reshape(n, t1, *model.obs_shape)[s:s + CHUNK, None], nd).sum(-1)
+        dist = torch.cdist(paths.reshape(-1, paths.shape[-1]), every).reshape(*paths.shape[:3], -1)
+        own = traj[None, :] == torch.arange(s, s + len(c))[:, None]           # (b, C)
+        dist = dist.masked_fill(own[:, None, None, :], float("inf"))
+        density = dist.topk(K_DENSITY, largest=False).values.mean(-1).sum(-1)   # (b, M)
+        pick = (rec + DENSITY_WEIGHT * density).argmin(1)
+        best[s:s + CHUNK] = c[torch.arange(len(c)), pick]
+    moved = int((best != starts).any(1).sum())
+    starts.copy_(best)
+    return moved
