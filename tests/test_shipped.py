@@ -17,7 +17,8 @@ def test_every_shipped_model_is_current_and_loads():
     problems = {name: problem for name, (problem, _) in check_shipped().items() if problem is not None}
     assert not problems, (f"shipped models not current: {problems}; run `python -m tvad_mini models build` "
                           f"(TVAD_CACHE=$(mktemp -d) to train them all from scratch)")
-    assert len(check_shipped()) == len(recipes.shipped_models()) == 4 * len(tv.envs.RECIPES)
+    assert len(recipes.shipped_models()) == 4 * len(tv.envs.RECIPES)
+    assert len(check_shipped()) == len(recipes.shipped_models()) + len(tv.envs.RECIPES)   # and the shown arrays
 
 
 def test_shipped_models_are_small():
@@ -64,6 +65,23 @@ def test_a_shipped_file_of_another_recipe_or_data_is_refused_naming_it(tmp_path,
     model.save(path)                                   # a plain model file is not a shipped one
     with pytest.raises(ValueError, match="not a shipped one"):
         load_shipped("moving_block", "ad", tmp_path)
+
+
+def test_the_shown_arrays_ship_and_a_wrong_one_fails_the_check(monkeypatch, tmp_path):
+    monkeypatch.setenv("TVAD_CACHE", str(tmp_path / "empty"))
+    monkeypatch.setattr(recipes, "shown", lambda env, states: pytest.fail("computed, not read from the shipped file"))
+    seen = recipes.training_shown("rod_collar_bubbles")                   # a rod's takes minutes to compute
+    assert seen.dtype == bool and seen.shape == (5500, 3) and 0.3 < seen[:, 1].mean() < 0.9
+    monkeypatch.undo()
+    name = recipes.shown_file("moving_block")
+    flipped = np.load(shipped.FOLDER / name)
+    flipped[0, 0] = ~flipped[0, 0]
+    np.save(tmp_path / name, flipped)
+    assert "differ from the world's imprints" in recipes.shown_problem("moving_block", tmp_path / name)
+    np.save(tmp_path / name, flipped.astype(np.float32))
+    assert "not bool" in recipes.shown_problem("moving_block", tmp_path / name)
+    assert "missing" in recipes.shown_problem("moving_block", tmp_path / "none.npy")
+    assert recipes.shown_problem("moving_block", shipped.FOLDER / name) is None
 
 
 def test_a_changed_recipe_fails_the_check_with_the_command_to_run(monkeypatch):

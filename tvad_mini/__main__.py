@@ -89,7 +89,8 @@ def check_models(args) -> None:
 
 
 def models(args) -> int:
-    """`build`: train every shipped model and write it; `check`: verify every shipped file."""
+    """`build`: train every shipped model and write it with the recipes' training_shown arrays;
+    `check`: verify every shipped file."""
     import time
     from . import recipes
     start = time.perf_counter()
@@ -97,15 +98,15 @@ def models(args) -> int:
         paths = recipes.build_shipped(args.jobs, progress=not args.no_progress)
         for path in paths:
             print(f"wrote {path} ({path.stat().st_size / 1e6:.2f} MB)")
-        print(f"{len(paths)} shipped models, {sum(p.stat().st_size for p in paths) / 1e6:.1f} MB, "
+        print(f"{len(paths)} shipped files (models and shown arrays), {sum(p.stat().st_size for p in paths) / 1e6:.1f} MB, "
               f"built in {time.perf_counter() - start:.0f} s")
         return 0
     report = recipes.check_shipped()
     for name, (problem, seconds) in report.items():
-        print(f"ok  {name}  loaded in {seconds:.2f} s"
+        print(f"ok  {name}  checked in {seconds:.2f} s"
               if problem is None else f"FAILED  {name}: {problem}")
     failed = sum(problem is not None for problem, _ in report.values())
-    print(f"{len(report) - failed} of {len(report)} shipped models are current and load "
+    print(f"{len(report) - failed} of {len(report)} shipped files (models and shown arrays) are current and load "
           f"({time.perf_counter() - start:.1f} s)")
     if failed:
         print("run `python -m tvad_mini models build` to train and write the shipped models again")

@@ -108,25 +108,42 @@ def recipe_data(name: str) -> tuple[Trajectories, Trajectories]:
     return recipe_part(name, "train"), recipe_part(name, "test")
 
 
+def shown_file(name: str) -> str:
+    """The file name of recipe `name`'s training_shown array: a hash of the recipe's world and
+    data and the library version, so that a file of another recipe or version is never read."""
+    key = json.dumps({"world": known(name)["world"], "data": known(name)["data"], "version": __version__}, sort_keys=True)
+    return f"{name}-shown-{hashlib.sha256(key.encode()).hexdigest()[:16]}.npy"
+
+
+def read_shown(path: Path, shape: tuple) -> np.ndarray | None:
+    """The bool array of `shape` in `path`; None when there is none, or (with a warning) when
+    the file is damaged or holds another shape or type."""
+    if not path.exists():
+        return None
+    try:
+        seen = np.load(path, allow_pickle=False)
+    except (OSError, ValueError) as err:
+        warnings.warn(f"{path} is damaged ({err}); computing it again", stacklevel=3)
+        return None
+    if seen.shape != shape or seen.dtype != bool:
+        warnings.warn(f"{path} holds {seen.dtype} {seen.shape}, not bool {shape}; computing it again", stacklevel=3)
+        return None
+    return seen
+
+
 def training_shown(name: str) -> np.ndarray:
     """Which state coordinates the observation of each training entry of recipe `name` shows,
     (C, state_dim) bool in the codebook's order (analysis.chart.shown; the same for every model
-    of the recipe). Minutes to compute on a rod world, so kept in the model cache, in a file
-    named by a hash of the recipe's world and data and the library version."""
-    key = json.dumps({"world": known(name)["world"], "data": known(name)["data"], "version": __version__}, sort_keys=True)
-    path = cache_dir() / f"{name}-shown-{hashlib.sha256(key.encode()).hexdigest()[:16]}.npy"
+    of the recipe). Minutes to compute on a rod world, so it ships with the models
+    (tvad_mini/weights, `models build`) and is else kept in the model cache (shown_file)."""
     states = recipe_part(name, "train").states
     states = states.reshape(-1, states.shape[-1])
-    if path.exists():
-        try:
-            seen = np.load(path, allow_pickle=False)
-            if seen.shape == states.shape and seen.dtype == bool:
-                return seen
-            warnings.warn(f"{path} holds {seen.dtype} {seen.shape}, not bool {states.shape}; computing it again",
-                          stacklevel=2)
-        except (OSError, ValueError) as err:
-            warnings.warn(f"{path} is damaged ({err}); computing it again", stacklevel=2)
+    for folder in (shipped.shipped_folder(), cache_dir()):
+        seen = read_shown(folder / shown_file(name), states.shape)
+        if seen is not None:
+            return seen
     seen = shown(recipe_env(name), states)
+    path = cache_dir() / shown_file(name)
     check_cache_writable(path.parent)
     path.parent.mkdir(parents=True, exist_ok=True)
     with atomic_write(path) as file:
@@ -334,7 +351,8 @@ def shipped_models() -> list[tuple[str, str]]:
 def build_shipped(jobs: int | None = None, progress: bool = True, folder: Path | None = None) -> list[Path]:
     """Train every shipped model by its recipe (source "train": from the local cache where it
     holds the recipe's model, which is the same model, else trained, `jobs` at a time), write
-    them to `folder` and remove the files of recipes that are gone; returns the files written."""
+    them and every recipe's training_shown array to `folder`, and remove the files of recipes
+    that are gone; returns the files written."""
     todo = shipped_models()
     shipped.shipped_folder(folder).mkdir(parents=True, exist_ok=True)
     train_missing([(name, kind, shipped.SEED) for name, kind in todo], jobs, progress, source="train")
@@ -343,14 +361,21 @@ def build_shipped(jobs: int | None = None, progress: bool = True, folder: Path |
         path = shipped.shipped_path(name, kind, folder)
         shipped.write_shipped(pretrained(name, kind, shipped.SEED, source="train"), shipped_spec(name, kind), path)
         written.append(path)
-    for stale in set(shipped.shipped_folder(folder).glob("*.pt")) - set(written):
-        stale.unlink()
+    for name in RECIPES:
+        path = shipped.shipped_folder(folder) / shown_file(name)
+        with atomic_write(path) as file:
+            np.save(file, training_shown(name), allow_pickle=False)
+        written.append(path)
+    for stale in set(shipped.shipped_folder(folder).glob("*.pt")) | set(shipped.shipped_folder(folder).glob("*.npy")):
+        if stale not in written:
+            stale.unlink()
     return written
 
 
 def check_shipped(folder: Path | None = None) -> dict[str, tuple[str | None, float]]:
     """{file name: (None when it loads and is current, else what is wrong; seconds its load
-    took)} for every shipped model, and every file in `folder` that no recipe makes."""
+    took)} for every shipped model and training_shown array, and every file in `folder` that no
+    recipe makes."""
     report = {}
     for name, kind in shipped_models():
         path, start, problem = shipped.shipped_path(name, kind, folder), time.perf_counter(), None
@@ -361,7 +386,32 @@ def check_shipped(folder: Path | None = None) -> dict[str, tuple[str | None, flo
         except ValueError as err:
             problem = str(err)
         report[path.name] = (problem, time.perf_counter() - start)
+    for name in RECIPES:
+        path, start = shipped.shipped_folder(folder) / shown_file(name), time.perf_counter()
+        report[path.name] = (shown_problem(name, path), time.perf_counter() - start)
     expected = {shipped.shipped_path(name, kind, folder) for name, kind in shipped_models()}
-    for extra in sorted(set(shipped.shipped_folder(folder).glob("*.pt")) - expected):
-        report[extra.name] = ("no recipe makes this file", 0.0)
+    expected |= {shipped.shipped_folder(folder) / shown_file(name) for name in RECIPES}
+    found = set(shipped.shipped_folder(folder).glob("*.pt")) | set(shipped.shipped_folder(folder).glob("*.npy"))
+    for extra in sorted(found - expected):
+        report[extra.name] = ("no recipe (of this library version) makes this file", 0.0)
     return report
+
+
+SHOWN_SPOT_CHECK = 8        # entries of a shipped training_shown array computed again by check_shipped
+
+
+def shown_problem(name: str, path: Path) -> str | None:
+    """None when `path` holds recipe `name`'s training_shown array, else what is wrong; its first
+    SHOWN_SPOT_CHECK entries are computed again (a change of the world's imprint shows there)."""
+    if not path.exists():
+        return "missing (`python -m tvad_mini models build` writes it)"
+    states = recipe_part(name, "train").states
+    states = states.reshape(-1, states.shape[-1])
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        seen = read_shown(path, states.shape)
+    if seen is None:
+        return str(caught[0].message) if caught else "unreadable"
+    if not np.array_equal(seen[:SHOWN_SPOT_CHECK], shown(recipe_env(name), states[:SHOWN_SPOT_CHECK])):
+        return "its first entries differ from the world's imprints now (`models build` writes it again)"
+    return None
