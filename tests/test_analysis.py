@@ -193,9 +193,11 @@ def test_chart_metrics_name_each_part():
 
 
 def test_training_shown_is_computed_once_and_kept_in_the_cache(tmp_path, monkeypatch):
-    """The recipe's shown() goes to the model cache; a damaged file is computed again, with a warning."""
-    from tvad_mini import recipes
+    """Without a shipped file, the recipe's shown() goes to the model cache; a damaged file is
+    computed again, with a warning."""
+    from tvad_mini import recipes, shipped
     monkeypatch.setenv("TVAD_CACHE", str(tmp_path))
+    monkeypatch.setattr(shipped, "FOLDER", tmp_path / "no shipped files")
     calls = []
 
     def fake_shown(env, states):
