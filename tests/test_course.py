@@ -556,3 +556,27 @@ def test_a_course_folder_holds_every_set_and_keeps_the_instructors_config(tmp_pa
     assert (tmp_path / "nbgrader_config.py").read_text() == "c = get_config()  # mine\n"
     make_course(tmp_path / "new")
     assert (tmp_path / "new" / "nbgrader_config.py").read_text() == CONFIG
+
+
+def trajectory_r2(latents, values, seen, n_traj, over="trajectories", constant=True):
+    whole = np.repeat(seen.reshape(n_traj, -1).any(axis=1), len(seen) // n_traj)
+    keep = {"trajectories": whole, "entries": seen, "all": np.ones_like(seen)}[over]
+    design = np.column_stack([latents[keep], np.ones(keep.sum())]) if constant else latents[keep]
+    fit, *_ = np.linalg.lstsq(design, values[keep], rcond=None)
+    residual = values[keep] - design @ fit
+    return 1 - (residual ** 2).sum() / ((values[keep] - values[keep].mean()) ** 2).sum()
+
+
+def test_ps08_chart_r2_rejects_the_shown_entries_alone_every_entry_and_no_constant(capsys):
+    ps08_aliasing_cost.check_trajectory_r2(trajectory_r2)
+    assert passed(capsys) == 3
+    ps08_aliasing_cost.check_trajectory_r2(trajectory_r2, seed=1)
+    assert passed(capsys) == 3
+    for wrong, says in ((dict(over="entries"), "only the entries whose observation shows"),
+                        (dict(over="all"), "over every entry"), (dict(constant=False), "without a constant term")):
+        with pytest.raises(course.CheckFailed, match=says):
+            ps08_aliasing_cost.check_trajectory_r2(lambda *a: trajectory_r2(*a, **wrong))
+    with pytest.raises(course.CheckFailed, match="expected one number"):
+        ps08_aliasing_cost.check_trajectory_r2(lambda l, v, s, n: np.zeros(3))
+    with pytest.raises(course.CheckFailed, match="expected"):
+        ps08_aliasing_cost.check_trajectory_r2(lambda *a: 0.5)

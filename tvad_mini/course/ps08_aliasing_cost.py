@@ -1,5 +1,6 @@
 """Problem set 08, when aliasing costs control: the perfect encoder's action, one update of the
-perfect filter, and the cost table that splits an encoder's loss into information and model.
+perfect filter, the cost table that splits an encoder's loss into information and model, and
+the chart measure's R^2 over the trajectories that show a coordinate.
 
 Each check compares a student's function with the library's (tvad_mini.ideal) and raises
 CheckFailed with a plain-words message."""
@@ -7,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..analysis.chart import affine_r2
 from ..envs import make_env
 from ..ideal import IdealController
 from .grading import CheckFailed, check_against_reference, describe_difference
@@ -148,3 +150,70 @@ def check_aliasing_costs(aliasing_costs, seed: int = 0) -> None:
     check_against_reference(aliasing_costs, reference_costs, cases, "aliasing_costs", difference=difference,
                             hint="each cost is the gap between two of the shares: the controller told more minus "
                                  "the one told less.")
+
+
+def chart_cases(seed: int) -> list:
+    """(latents (C, n_z), values (C,), seen (C,) bool, n_traj) cases in which the R^2 over the
+    trajectories that show the coordinate differs from that over every entry, over the shown
+    entries alone, and from a fit without a constant term."""
+    rng = np.random.default_rng(seed)
+    cases = []
+    for n_traj, t1, n_z in ((30, 11, 3), (50, 6, 4), (20, 21, 2)):
+        latents = rng.normal(size=(n_traj, t1, n_z))
+        values = 3.0 + latents @ rng.normal(size=n_z)                   # an affine chart, shifted
+        shows = np.arange(n_traj) % 2 == 0                              # half the trajectories show it at some step
+        seen = shows[:, None] & (rng.uniform(size=(n_traj, t1)) < 0.3)
+        seen[shows, rng.integers(0, t1, shows.sum())] = True
+        noise = np.where(seen, 0.3, np.where(shows[:, None], 1.0, 3.0))   # the chart is worst where nothing shows
+        values = values + noise * rng.normal(size=(n_traj, t1))
+        cases.append((latents.reshape(-1, n_z), values.ravel(), seen.ravel(), n_traj))
+    return cases
+
+
+def reference_trajectory_r2(latents, values, seen, n_traj):
+    whole = np.repeat(np.asarray(seen).reshape(n_traj, -1).any(axis=1), len(seen) // n_traj)
+    return affine_r2(latents[whole], values[whole])
+
+
+def linear_r2(latents, values) -> float:
+    """R^2 of a least-squares fit without a constant term (a plausible slip)."""
+    fit, *_ = np.linalg.lstsq(latents, values, rcond=None)
+    return float(1.0 - ((values - latents @ fit) ** 2).sum() / ((values - values.mean()) ** 2).sum())
+
+
+def check_trajectory_r2(trajectory_r2, seed: int = 0) -> None:
+    """trajectory_r2(latents (C, n_z), values (C,), seen (C,) bool, n_traj) -> float: the R^2 of
+    the least-squares affine fit of values from latents over every entry of the trajectories
+    (C = n_traj * (T + 1) entries in trajectory order) whose observation shows the coordinate at
+    some step (analysis.chart.chart_measure's "trajectories")."""
+    def difference(got, want, case):
+        latents, values, seen, n_traj = case
+        if np.ndim(got) != 0:
+            return f"it returned shape {np.shape(got)}, expected one number"
+        got = float(got)
+        whole = np.repeat(seen.reshape(n_traj, -1).any(axis=1), len(seen) // n_traj)
+        slips = {"every entry": affine_r2(latents, values),
+                 "only the entries whose observation shows the coordinate": affine_r2(latents[seen], values[seen]),
+                 "a fit without a constant term": linear_r2(latents[whole], values[whole])}
+        for slip, value in slips.items():
+            if abs(got - value) < 1e-6:
+                why = {"every entry": "the trajectories whose observation never shows the coordinate cannot "
+                                      "fix its absolute value, so the measure leaves them out",
+                       "only the entries whose observation shows the coordinate": "a trajectory that shows it at "
+                       "one step fixes it at every step (the actions carry it there), so the measure keeps all of "
+                       "that trajectory's entries",
+                       "a fit without a constant term": "a chart may be shifted by any constant; fit "
+                       "values ~ latents @ w + b"}[slip]
+                return f"you gave {got:.6g}, which is the R^2 over {slip}; expected {want:.6g}: {why}"
+        return describe_difference(got, want)
+
+    cases = chart_cases(seed)
+    for case in cases:
+        got = trajectory_r2(*(np.copy(a) if isinstance(a, np.ndarray) else a for a in case))
+        want = reference_trajectory_r2(*case)
+        problem = difference(got, want, case)
+        if problem is not None:
+            latents, _, seen, n_traj = case
+            raise CheckFailed(f"trajectory_r2(latents of shape {latents.shape}, values, seen, n_traj={n_traj}) "
+                              f"is not right: {problem}.")
+    print(f"Correct: trajectory_r2 agrees with the reference on {len(cases)} test inputs.")
