@@ -10,6 +10,7 @@ is one of these commands.
     python benchmarks/bench_chart.py rod_collar_bubbles vad '{}' '{"latent_dim": 6}'
     python benchmarks/bench_chart.py rod_collar_bubbles vad '{}' '{}' --from-pose
     python benchmarks/bench_chart.py rod_collar_bubbles ad '{"rollout_codebook": true}' --seed 1
+    python benchmarks/bench_chart.py rod_collar_bubbles vad '{"rollout_codebook": true, "start_search_rounds": 4}' '{"action_step": 1.0}'
 
 `--from-pose` starts the codebook at the true pose, standardised per coordinate: a diagnostic
 (does training keep a chart that carries y?), not a method, since it uses the states.
