@@ -7,7 +7,7 @@ learning rate in its own optimiser parameter group. With `rollout_codebook` only
 trajectory's first entry is free and the others are rolled out from it by the model's (A, B)
 (models.codebook.RolloutCodebook), so the chart moves with every action; `start_search_rounds`
 then first runs that many rounds of `start_search_steps` steps, each followed by a search over
-the starts that joins the trajectories into one chart (models.start_search).
+the starts for a placement the trajectories share (models.start_search).
 """
 from __future__ import annotations
 

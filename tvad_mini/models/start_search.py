@@ -1,4 +1,4 @@
-"""A search over the starts of a rollout codebook that joins the trajectories into one chart.
+"""A search over the starts of a rollout codebook for a placement the trajectories share.
 
 With a RolloutCodebook each training trajectory is a rigid path in the latent, fixed by its
 start. A decoder renders a path equally well wherever it lies along a direction the imprint
@@ -8,6 +8,8 @@ one of its entries on the latent of one of the `K_NEAR` training observations ne
 (L2, from other trajectories). A candidate is scored by its whole trajectory's reconstruction
 (BCE, nats) plus `DENSITY_WEIGHT` times the sum over its entries of the mean distance to their
 `K_DENSITY` nearest latents of other trajectories: among equally good copies the shared one wins.
+It joins many trajectories but not every copy: a decoder learns each copy where it lies (issue 32's
+notes measure it on the rod worlds).
 """
 from __future__ import annotations
 
