@@ -1,15 +1,14 @@
 """A search over the starts of a rollout codebook for a placement the trajectories share.
 
 With a RolloutCodebook each training trajectory is a rigid path in the latent, fixed by its
-start. A decoder renders a path equally well wherever it lies along a direction the imprint
-does not show, so gradient training leaves the trajectories on several shifted copies of the
-pose space. The search moves each start to one of a few candidates: its own, and those that put
+start. Along a direction the imprint does not show, nothing in the reconstruction says where a
+path belongs, so gradient training leaves the trajectories on several shifted copies of the
+pose space, and the decoder learns each copy where it lies. The search moves each start to one of a few candidates: its own, and those that put
 one of its entries on the latent of one of the `K_NEAR` training observations nearest to it
 (L2, from other trajectories). A candidate is scored by its whole trajectory's reconstruction
 (BCE, nats) plus `DENSITY_WEIGHT` times the sum over its entries of the mean distance to their
 `K_DENSITY` nearest latents of other trajectories: among equally good copies the shared one wins.
-It joins many trajectories but not every copy: a decoder learns each copy where it lies (issue 32's
-notes measure it on the rod worlds).
+It joins many trajectories but not every copy (issue 32's notes measure it on the rod worlds).
 """
 from __future__ import annotations
 
