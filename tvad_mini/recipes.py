@@ -32,6 +32,7 @@ import numpy as np
 
 from . import shipped
 from .analysis.chart import chart_measure, shown
+from .analysis.latents import training_states
 from .data import Trajectories, collect
 from .envs import RECIPES, make_env
 from .files import atomic_write, cache_dir
@@ -136,8 +137,7 @@ def training_shown(name: str) -> np.ndarray:
     (C, state_dim) bool in the codebook's order (analysis.chart.shown; the same for every model
     of the recipe). Minutes to compute on a rod world, so it ships with the models
     (tvad_mini/weights, `models build`) and is else kept in the model cache (shown_file)."""
-    states = recipe_part(name, "train").states
-    states = states.reshape(-1, states.shape[-1])
+    states = training_states(recipe_part(name, "train"))
     for folder in (shipped.shipped_folder(), cache_dir()):
         seen = read_shown(folder / shown_file(name), states.shape)
         if seen is not None:
@@ -405,8 +405,7 @@ def shown_problem(name: str, path: Path) -> str | None:
     SHOWN_SPOT_CHECK entries are computed again (a change of the world's imprint shows there)."""
     if not path.exists():
         return "missing (`python -m tvad_mini models build` writes it)"
-    states = recipe_part(name, "train").states
-    states = states.reshape(-1, states.shape[-1])
+    states = training_states(recipe_part(name, "train"))
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         seen = read_shown(path, states.shape)

@@ -170,8 +170,13 @@ def chart_cases(seed: int) -> list:
     return cases
 
 
+def shown_trajectories(seen, n_traj: int) -> np.ndarray:
+    """seen (C,) bool in trajectory order -> (C,) bool: the entry's trajectory shows the coordinate at some step."""
+    return np.repeat(np.asarray(seen).reshape(n_traj, -1).any(axis=1), len(seen) // n_traj)
+
+
 def reference_trajectory_r2(latents, values, seen, n_traj):
-    whole = np.repeat(np.asarray(seen).reshape(n_traj, -1).any(axis=1), len(seen) // n_traj)
+    whole = shown_trajectories(seen, n_traj)
     return affine_r2(latents[whole], values[whole])
 
 
@@ -191,7 +196,7 @@ def check_trajectory_r2(trajectory_r2, seed: int = 0) -> None:
         if np.ndim(got) != 0:
             return f"it returned shape {np.shape(got)}, expected one number"
         got = float(got)
-        whole = np.repeat(seen.reshape(n_traj, -1).any(axis=1), len(seen) // n_traj)
+        whole = shown_trajectories(seen, n_traj)
         slips = {"every entry": affine_r2(latents, values),
                  "only the entries whose observation shows the coordinate": affine_r2(latents[seen], values[seen]),
                  "a fit without a constant term": linear_r2(latents[whole], values[whole])}
