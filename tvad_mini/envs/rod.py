@@ -369,11 +369,25 @@ ROD_DATA = {"train": {"n_traj": 500, "horizon": 10, "seed": 0}, "test": {"n_traj
 #   2.6, 5.0 mm (bubbles) and 16.3, 6.6, 64.7 (gelslim); see docs/results for every model and rod.
 ROD_TRAIN = {"steps": 3000, "lr": 1e-2, "codebook_lr": 0.1, "w_rec": 3.0, "w_cons": 3.0, "batch_size": 256,
              "rollout_steps": 3}
+# Issue 32: every model's B columns are fixed to one action step (action_step 1: a unit latent
+# move per half-width of the action box); the decoder-only models roll their codebook out from
+# each trajectory's start (rollout_codebook) and search the starts (4 rounds of 500 steps before
+# the 3000); the encoders get the same 5000 steps. With 50 fresh starts (seed 7), 20 steps,
+# training seeds 0, 1, 2, within 5 mm (before: the recipe without these three):
+# - plain rod, 20 mm: VAD 100, 100, 88% (bubbles; before 96, 98, 82) and 100, 100, 100%
+#   (gelslim; 12, 84, 0); mean error 0.4, 0.4, 2.9 and 0.4, 0.5, 0.3 mm;
+# - collar rod: VAD 46, 6, 42% (bubbles; 0, 2, 10) and 48, 56, 44% (gelslim; 28, 50, 26), where
+#   the perfect encoder reaches 86 and 70%: the charts put the two blind sides of the collar together.
+# The R^2 of y's step-to-step change from the latent's: 0.99-1.00 for AD and VAD (0.00-0.02).
+# 255-646 s per decoder-only model with 2-4 jobs on 2 cores; 195 s per encoder model.
+ROD_STEP = {"action_step": 1.0}
+ROD_DECODER_TRAIN = {**ROD_TRAIN, "rollout_codebook": True, "start_search_rounds": 4}
 ROD_MODELS = {
-    "ae": {"config": {}, "train": {"steps": 3000, "lr": 3e-3, "batch_size": 256, "rollout_steps": 3}},
-    "e2c": {"config": {}, "train": {"steps": 3000, "lr": 3e-3, "batch_size": 256, "w_cons": 0.1, "rollout_steps": 3}},
-    "ad": {"config": {}, "train": ROD_TRAIN},
-    "vad": {"config": {"init_log_var": 1.0}, "train": ROD_TRAIN},
+    "ae": {"config": ROD_STEP, "train": {"steps": 5000, "lr": 3e-3, "batch_size": 256, "rollout_steps": 3}},
+    "e2c": {"config": ROD_STEP, "train": {"steps": 5000, "lr": 3e-3, "batch_size": 256, "w_cons": 0.1,
+                                          "rollout_steps": 3}},
+    "ad": {"config": ROD_STEP, "train": ROD_DECODER_TRAIN},
+    "vad": {"config": {"init_log_var": 1.0, **ROD_STEP}, "train": ROD_DECODER_TRAIN},
 }
 RECIPES = {
     **{f"rod_{sensor}": {"world": {"name": "rod", "settings": {"sensor": sensor, "rod_diameter_mm": 20.0,
