@@ -355,8 +355,8 @@ def draw_space(space: pymunk.Space, ax) -> None:
 # The reference recipes of this world (tvad_mini.recipes), paper section 5.3: 500 trajectories of
 # 10 regrasps on the 20 mm rod to train on, 500 others to test on; the collar's the same.
 ROD_DATA = {"train": {"n_traj": 500, "horizon": 10, "seed": 0}, "test": {"n_traj": 500, "horizon": 10, "seed": 1}}
-# The rod recipes, measured on the 20 mm rod (LQR from 50 random starts, 20 steps, mean pose
-# error in mm; each 3000-step run 45-75 s on one core):
+# How the rod's training came to be, measured on the 20 mm rod (LQR from 50 random starts, 20
+# steps, mean pose error in mm; each 3000-step run 45-75 s on one core):
 # - without rollouts the codebook's chart folds: VAD 19.7 mm (bubbles) whatever the steps (5000),
 #   the width (256), the latent size (6) or init_log_var (0); the pose is not an affine function
 #   of the latent (R^2 0.01 for x). Prediction on 3-step rollouts ties each trajectory's entries
@@ -365,8 +365,8 @@ ROD_DATA = {"train": {"n_traj": 500, "horizon": 10, "seed": 0}, "test": {"n_traj
 #   10.1 and 11.2, gelslim 2.9, 10.2, 9.9 (seeds 0, 1, 3). w_cons 10: gelslim 24.0.
 # - Failures are the starts far off in x and theta: the pose runs into the box at y = 50 or
 #   -20, where the world stops it and the linear latent model no longer holds.
-# - `reproduce rod` with this recipe (seeds 0, 1, 2; 50 starts from seed 0), 20 mm rod: VAD 2.8,
-#   2.6, 5.0 mm (bubbles) and 16.3, 6.6, 64.7 (gelslim); see docs/results for every model and rod.
+# - `reproduce rod` with ROD_TRAIN alone (seeds 0, 1, 2; 50 starts from seed 0), 20 mm rod: VAD
+#   2.8, 2.6, 5.0 mm (bubbles) and 16.3, 6.6, 64.7 (gelslim): the charts leave out y.
 ROD_TRAIN = {"steps": 3000, "lr": 1e-2, "codebook_lr": 0.1, "w_rec": 3.0, "w_cons": 3.0, "batch_size": 256,
              "rollout_steps": 3}
 # Issue 32: every model's B columns are fixed to one action step (action_step 1: a unit latent
@@ -379,7 +379,8 @@ ROD_TRAIN = {"steps": 3000, "lr": 1e-2, "codebook_lr": 0.1, "w_rec": 3.0, "w_con
 # - collar rod: VAD 46, 6, 42% (bubbles; 0, 2, 10) and 48, 56, 44% (gelslim; 28, 50, 26), where
 #   the perfect encoder reaches 86 and 70%: the charts put the two blind sides of the collar together.
 # The R^2 of y's step-to-step change from the latent's: 0.99-1.00 for AD and VAD (0.00-0.02).
-# 255-646 s per decoder-only model with 2-4 jobs on 2 cores; 195 s per encoder model.
+# 255-646 s per decoder-only model with 2-4 jobs on 2 cores; 195 s per encoder model. The
+# results pages (docs/results) give every model, rod and seed.
 ROD_STEP = {"action_step": 1.0}
 ROD_DECODER_TRAIN = {**ROD_TRAIN, "rollout_codebook": True, "start_search_rounds": 4}
 ROD_MODELS = {
