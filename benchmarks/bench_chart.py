@@ -24,7 +24,7 @@ import time
 import numpy as np
 import torch
 
-from tvad_mini.analysis.latents import training_latents
+from tvad_mini.analysis.latents import training_latents, training_states
 from tvad_mini.control import LQR, spread_weights
 from tvad_mini.models.latent_models import make_model
 from tvad_mini.protocols import rod
@@ -54,7 +54,7 @@ def main() -> None:
             parser.error("--from-pose needs a decoder-only kind (ad or vad)")
         model.attach_training_data(torch.as_tensor(data.obs, dtype=torch.float32),
                                    torch.as_tensor(data.actions, dtype=torch.float32))
-        states = data.states.reshape(-1, data.states.shape[-1])
+        states = training_states(data)
         with torch.no_grad():
             model.codebook.mean.copy_(torch.as_tensor((states - states.mean(0)) / states.std(0), dtype=torch.float32))
     start = time.perf_counter()
