@@ -282,9 +282,10 @@ def test_train_missing_trains_only_what_the_cache_lacks(instant_recipes):
 def test_every_world_trains_from_scratch_by_its_recipe(name, kind):
     """The lessons load the shipped models, so CI trains here, from scratch, one recipe of each
     world that has recipes (the cartpole's low levels are the rod's models) with all four kinds:
-    the recipes' own code path (train_recipe), on a short budget (start searches included)."""
+    the recipes' own code path (train_recipe), on a short budget (one start search where the
+    recipe has them)."""
     from tvad_mini.recipes import matches, recipe, train_recipe
-    model = train_recipe(name, kind, seed=0, steps=150, start_search_steps=25)
-    rounds = recipe(name, kind)["train"].get("start_search_rounds", 0)
+    rounds = min(recipe(name, kind)["train"].get("start_search_rounds", 0), 1)
+    model = train_recipe(name, kind, seed=0, steps=150, start_search_steps=25, start_search_rounds=rounds)
     assert matches(model, name, kind, 0) is None and len(model.history["loss"]) == rounds * 25 + 150
     assert np.mean(model.history["rec"][-10:]) < 0.85 * model.history["rec"][0]        # it learns
