@@ -379,10 +379,12 @@ ROD_TRAIN = {"steps": 3000, "lr": 1e-2, "codebook_lr": 0.1, "w_rec": 3.0, "w_con
 # - collar rod: VAD 46, 6, 42% (bubbles; 0, 2, 10) and 48, 56, 44% (gelslim; 28, 50, 26), where
 #   the perfect encoder reaches 86 and 70%: the charts put the two blind sides of the collar together.
 # The R^2 of y's step-to-step change from the latent's: 0.99-1.00 for AD and VAD (0.00-0.02).
-# action_step harms the encoders, whose chart has no y for B's fixed y column (R^2 of y 0.01-0.16).
-# E2C on the plain rod, the same fresh starts, mean error with it / without it (5000 steps) /
-# without it at 3000 steps: bubbles seed 1 62.2 / 0.7 / 0.6 mm, seed 4 68.5 / 2.3 / 1.7 mm, gelslim
-# seed 2 64.8 / 0.2 / 0.1 mm, seed 0 60.0 / 56.0 / 49.7 mm. The 2000 steps more change nothing.
+# On the plain rod action_step harms the encoders, whose chart has no y for B's fixed y column
+# (R^2 of y 0.01-0.16). The same fresh starts, mean error with it / without it (5000 steps) /
+# without it at 3000 steps: E2C bubbles seed 1 62.2 / 0.7 / 0.6 mm, seed 4 68.5 / 2.3 / 1.7 mm,
+# gelslim seed 2 64.8 / 0.2 / 0.1 mm, seed 0 60.0 / 56.0 / 49.7 mm; AE bubbles seed 3 38.9 / 1.4,
+# seed 4 59.0 / 1.4 mm. The 2000 steps more change nothing. On the collar rod it helps: E2C
+# bubbles seed 0 reaches 56% within 5 mm with it, 0% without (28.3 / 37.7 mm).
 # 255-646 s per decoder-only model with 2-4 jobs on 2 cores; 195 s per encoder model. The
 # results pages (docs/results) give every model, rod and seed.
 ROD_STEP = {"action_step": 1.0}
