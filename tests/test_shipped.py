@@ -17,7 +17,6 @@ def test_every_shipped_model_is_current_and_loads():
     problems = {name: problem for name, (problem, _) in check_shipped().items() if problem is not None}
     assert not problems, (f"shipped models not current: {problems}; run `python -m tvad_mini models build` "
                           f"(TVAD_CACHE=$(mktemp -d) to train them all from scratch)")
-    assert len(recipes.shipped_models()) == 4 * len(tv.envs.RECIPES)
     assert len(check_shipped()) == len(recipes.shipped_models()) + len(tv.envs.RECIPES)   # and the shown arrays
 
 

@@ -396,6 +396,10 @@ ROD_MODELS = {
     "ad": {"config": ROD_STEP, "train": ROD_DECODER_TRAIN},
     "vad": {"config": {"init_log_var": 1.0, **ROD_STEP}, "train": ROD_DECODER_TRAIN},
 }
+# VAD trained freely, as the rod recipe trained it before issue 32 (every codebook entry and B
+# free): lesson 08's chart before the three options, on the collar rod with the bubbles. One kind
+# only, since the shipped models must stay under 20 MB.
+ROD_FREE_MODELS = {"vad": {"config": {"init_log_var": 1.0}, "train": ROD_TRAIN}}
 RECIPES = {
     **{f"rod_{sensor}": {"world": {"name": "rod", "settings": {"sensor": sensor, "rod_diameter_mm": 20.0,
                                                                "handle": "plain"}},
@@ -405,5 +409,8 @@ RECIPES = {
                                                                       "handle": "collar"}},
                                 "data": {**ROD_DATA, "policy": "in_bounds"}, "models": ROD_MODELS}
        for sensor in SENSORS},
+    "rod_collar_bubbles_free": {"world": {"name": "rod", "settings": {"sensor": "bubbles", "rod_diameter_mm": 20.0,
+                                                                      "handle": "collar"}},
+                                "data": {**ROD_DATA, "policy": "in_bounds"}, "models": ROD_FREE_MODELS},
 }
 WORLD = RodGrasp
