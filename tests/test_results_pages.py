@@ -48,6 +48,14 @@ def test_a_changed_recipe_or_protocol_makes_the_page_stale_with_the_command_to_r
     assert "missing" in results_pages.stale_pages({"other": TOY}, tmp_path)["other"]
 
 
+def test_a_recipe_that_only_a_lesson_loads_leaves_the_pages_current(tmp_path, monkeypatch):
+    results_pages.write_page("toy", TOY, measure(), tmp_path)
+    monkeypatch.setitem(recipes.RECIPES, "lesson_only", {**recipes.RECIPES["rod_bubbles"], "tables": False})
+    assert results_pages.stale_pages({"toy": TOY}, tmp_path) == {}
+    monkeypatch.setitem(recipes.RECIPES, "lesson_only", {**recipes.RECIPES["rod_bubbles"]})
+    assert "older than its protocol or the recipes" in results_pages.stale_pages({"toy": TOY}, tmp_path)["toy"]
+
+
 def test_a_task_stamp_covers_the_protocols_it_takes_from():
     names = [module.__name__ for module in results_pages.protocol_modules(tasks()["aliasing-cost"])]
     assert {"tvad_mini.protocols.aliasing_cost", "tvad_mini.protocols.rod", "tvad_mini.protocols.cartpole"} <= set(names)

@@ -39,9 +39,11 @@ def protocol_modules(task: Task) -> list:
 
 
 def stamp(task: Task) -> str:
-    """SHA-256 (16 hex digits) of the task's protocol modules' sources and every recipe: what
-    its numbers depend on beyond the library's shared code."""
-    digest = hashlib.sha256(json.dumps(RECIPES, sort_keys=True).encode())
+    """SHA-256 (16 hex digits) of the task's protocol modules' sources and every recipe that the
+    tables measure (all but those marked `"tables": False`, which only a lesson loads): what its
+    numbers depend on beyond the library's shared code."""
+    measured = {name: recipe for name, recipe in RECIPES.items() if recipe.get("tables", True)}
+    digest = hashlib.sha256(json.dumps(measured, sort_keys=True).encode())
     for module in protocol_modules(task):
         digest.update(inspect.getsource(module).encode())
     return digest.hexdigest()[:16]

@@ -398,7 +398,7 @@ ROD_MODELS = {
 }
 # VAD trained freely, as the rod recipe trained it before issue 32 (every codebook entry and B
 # free): lesson 08's chart before the three options, on the collar rod with the bubbles. One kind
-# only, since the shipped models must stay under 20 MB.
+# only, since the shipped models must stay under 20 MB; no results page measures it ("tables").
 ROD_FREE_MODELS = {"vad": {"config": {"init_log_var": 1.0}, "train": ROD_TRAIN}}
 RECIPES = {
     **{f"rod_{sensor}": {"world": {"name": "rod", "settings": {"sensor": sensor, "rod_diameter_mm": 20.0,
@@ -411,6 +411,7 @@ RECIPES = {
        for sensor in SENSORS},
     "rod_collar_bubbles_free": {"world": {"name": "rod", "settings": {"sensor": "bubbles", "rod_diameter_mm": 20.0,
                                                                       "handle": "collar"}},
-                                "data": {**ROD_DATA, "policy": "in_bounds"}, "models": ROD_FREE_MODELS},
+                                "data": {**ROD_DATA, "policy": "in_bounds"}, "models": ROD_FREE_MODELS,
+                                "tables": False},
 }
 WORLD = RodGrasp
