@@ -409,9 +409,6 @@ RECIPES = {
                                                                       "handle": "collar"}},
                                 "data": {**ROD_DATA, "policy": "in_bounds"}, "models": ROD_MODELS}
        for sensor in SENSORS},
-    "rod_collar_bubbles_free": {"world": {"name": "rod", "settings": {"sensor": "bubbles", "rod_diameter_mm": 20.0,
-                                                                      "handle": "collar"}},
-                                "data": {**ROD_DATA, "policy": "in_bounds"}, "models": ROD_FREE_MODELS,
-                                "tables": False},
 }
+RECIPES["rod_collar_bubbles_free"] = {**RECIPES["rod_collar_bubbles"], "models": ROD_FREE_MODELS, "tables": False}
 WORLD = RodGrasp
