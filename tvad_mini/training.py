@@ -22,7 +22,7 @@ from .data import Trajectories
 from .models.codebook import RolloutCodebook
 from .models.latent_models import LatentModel
 from .models.loss import TERMS, loss_terms
-from .models.start_search import search_starts
+from .models.start_search import align_starts, search_starts
 from .settings import Settings, count, flag, positive, real
 
 
@@ -45,6 +45,7 @@ class TrainConfig(Settings):
     rollout_codebook: bool = flag(False)              # AD/VAD: entries rolled out from per-trajectory starts
     start_search_rounds: int = count(0, minimum=0)    # with rollout_codebook: rounds of steps + start search
     start_search_steps: int = count(500)              # steps of each such round (constant lr), before `steps`
+    align_starts: bool = flag(False)                  # each round ends aligning the starts by distinctive matches
 
 
 def check_data(model: LatentModel, data: Trajectories, rollout_steps: int) -> None:
@@ -115,6 +116,8 @@ def train(model: LatentModel, data: Trajectories, seed: int = 0, progress: bool 
             for _ in range(cfg.start_search_rounds):
                 fit(model, data, obs, actions, cfg.replace(steps=cfg.start_search_steps, cosine=False), progress, history)
                 search_starts(model, model.codebook)
+                if cfg.align_starts:       # after the search: a search right after it reverts it (issue 32's notes)
+                    align_starts(model, model.codebook)
             fit(model, data, obs, actions, cfg, progress, history)
         finally:
             if cfg.rollout_codebook:

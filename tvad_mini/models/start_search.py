@@ -62,3 +62,49 @@ def search_starts(model, codebook: RolloutCodebook) -> int:
     moved = int((best != starts).any(1).sum())
     starts.copy_(best)
     return moved
+
+
+K_SPREAD = 10           # an entry's spread: distance to its K_SPREAD-th nearest observation of other trajectories
+DISTINCT_QUANTILE = 0.25  # entries with a spread above this quantile are distinctive (seen from few places)
+K_MATCH = 3             # matches per distinctive entry: its nearest distinctive observations of other trajectories
+ALIGN_PRIOR = 0.01      # weight of each start's own place in the alignment's least squares
+
+
+@torch.no_grad()
+def align_starts(model, codebook: RolloutCodebook) -> float:
+    """Move the starts of `codebook` in place so that matched entries share their latent: the
+    least-squares placement of all starts at once (a pose graph) over the matches between
+    distinctive observations of different trajectories, each start held to its own place with
+    weight ALIGN_PRIOR. Returns the mean distance a start moved. Deterministic; no gradients."""
+    starts, actions, obs = codebook.start, codebook.actions, codebook.obs
+    n, t1, nz = starts.shape[0], actions.shape[1] + 1, starts.shape[1]
+    traj, time = torch.arange(n).repeat_interleave(t1), torch.arange(t1).repeat(n)
+    flat = obs.reshape(n * t1, -1)
+    gaps = torch.cdist(flat, flat)
+    gaps[traj[:, None] == traj[None, :]] = float("inf")
+    spread = gaps.topk(K_SPREAD, largest=False).values[:, -1]
+    distinct = torch.nonzero(spread > spread.quantile(DISTINCT_QUANTILE)).squeeze(1)
+    near = gaps[distinct][:, distinct].topk(K_MATCH, largest=False).indices           # (D, K)
+    del gaps
+    i, j = distinct.repeat_interleave(K_MATCH), distinct[near.reshape(-1)]            # (M,) matched entries
+    A = model.dynamics.A.double()
+    powers = [torch.eye(nz, dtype=torch.float64)]
+    for _ in range(t1 - 1):
+        powers.append(A @ powers[-1])
+    P = torch.stack(powers)                                                           # (T+1, n_z, n_z)
+    drift = torch.cat([torch.zeros(n, 1, nz), model.dynamics.rollout(torch.zeros_like(starts), actions)], 1)
+    drift = drift.reshape(n * t1, nz).double()
+    # residual of a match: P[t_i] c[n_i] + drift_i - P[t_j] c[n_j] - drift_j; normal equations by blocks
+    Pi, Pj, goal = P[time[i]], P[time[j]], drift[j] - drift[i]
+    H = torch.zeros(n, n, nz, nz, dtype=torch.float64)
+    for a, Pa, sa in ((traj[i], Pi, 1.0), (traj[j], Pj, -1.0)):
+        for b, Pb, sb in ((traj[i], Pi, 1.0), (traj[j], Pj, -1.0)):
+            H.index_put_((a, b), sa * sb * Pa.transpose(1, 2) @ Pb, accumulate=True)
+    g = torch.zeros(n, nz, dtype=torch.float64)
+    g.index_add_(0, traj[i], (Pi.transpose(1, 2) @ goal[..., None]).squeeze(-1))
+    g.index_add_(0, traj[j], -(Pj.transpose(1, 2) @ goal[..., None]).squeeze(-1))
+    H = H.permute(0, 2, 1, 3).reshape(n * nz, n * nz) + ALIGN_PRIOR * torch.eye(n * nz, dtype=torch.float64)
+    old = starts.double()
+    placed = torch.linalg.solve(H, (g + ALIGN_PRIOR * old).reshape(-1)).reshape(n, nz)
+    starts.copy_(placed.float())
+    return float((placed - old).norm(dim=1).mean())
