@@ -6,7 +6,7 @@ import torch
 import tvad_mini as tv
 from tvad_mini.models import make_model
 from tvad_mini.models.codebook import RolloutCodebook
-from tvad_mini.models.start_search import search_starts
+from tvad_mini.models.start_search import align_starts, search_starts
 from tvad_mini.recipes import cache_path, recipe, recipe_data
 from tvad_mini.training import train
 
@@ -92,6 +92,28 @@ def test_start_search_brings_a_shifted_trajectory_back_to_the_others(env, data):
         again.start[0] += 100.0
     search_starts(model, again)
     assert torch.equal(again.start, codebook.start)                      # deterministic
+
+
+def test_alignment_brings_twin_trajectories_together(env, data):
+    twice = tv.data.Trajectories(*(np.concatenate([a, a]) for a in (data.states, data.obs, data.actions)))
+    model = make_model("ad", env, hidden=16)
+    train(model, twice, seed=3, progress=False, steps=30, batch_size=16, rollout_codebook=True)
+    actions, n = torch.as_tensor(twice.actions, dtype=torch.float32), data.n_traj
+    codebook = RolloutCodebook(model.codebook, actions, model.dynamics)
+    with torch.no_grad():                  # the twins' starts 3 latent units apart at random
+        codebook.start[n:] = codebook.start[:n] + 3 * torch.randn(n, codebook.start.shape[1],
+                                                                   generator=torch.Generator().manual_seed(0))
+    before = codebook.start.detach().clone()
+    moved = align_starts(model, codebook)
+    gap = float((codebook.start[:n] - codebook.start[n:]).norm(dim=1).mean())
+    assert moved > 0.5 and gap < 0.05 * float((before[:n] - before[n:]).norm(dim=1).mean())
+    again = RolloutCodebook(model.codebook, actions, model.dynamics)
+    with torch.no_grad():
+        again.start.copy_(before)
+    align_starts(model, again)
+    assert torch.equal(again.start, codebook.start)                      # deterministic
+    with pytest.raises(ValueError, match="align_starts needs start_search_rounds >= 1"):
+        train(make_model("ad", env, hidden=16), data, progress=False, steps=1, rollout_codebook=True, align_starts=True)
 
 
 def test_start_search_rounds_come_before_the_steps_and_need_the_rollout_codebook(env, data):

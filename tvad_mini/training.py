@@ -102,6 +102,8 @@ def train(model: LatentModel, data: Trajectories, seed: int = 0, progress: bool 
                          "an encoder has no codebook")
     if cfg.start_search_rounds and not cfg.rollout_codebook:
         raise ValueError("start_search_rounds needs rollout_codebook=True: the search moves each trajectory's start")
+    if cfg.align_starts and not cfg.start_search_rounds:
+        raise ValueError("align_starts needs start_search_rounds >= 1: the alignment ends each round of the start search")
     obs = torch.as_tensor(data.obs, dtype=torch.float32)                     # (N, T+1, *obs_shape)
     actions = torch.as_tensor(data.actions, dtype=torch.float32)             # (N, T, n_u)
     terms_used = (*TERMS, "inv") if cfg.w_inv > 0 else TERMS

@@ -9,6 +9,12 @@ one of its entries on the latent of one of the `K_NEAR` training observations ne
 (BCE, nats) plus `DENSITY_WEIGHT` times the sum over its entries of the mean distance to their
 `K_DENSITY` nearest latents of other trajectories: among equally good copies the shared one wins.
 It joins many trajectories but not every copy (issue 32's notes measure it on the rod worlds).
+
+The alignment then places all starts at once: each distinctive observation (seen from few
+places) is matched to its `K_MATCH` nearest distinctive observations of other trajectories, and
+the starts are the least-squares solution that puts matched entries on one latent, each start
+held to its own place with weight `ALIGN_PRIOR`. Run after a search, not before it: a search
+scores by a decoder fitted to the old placement, and so reverts an alignment made just before.
 """
 from __future__ import annotations
 
