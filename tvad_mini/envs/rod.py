@@ -403,7 +403,7 @@ ROD_MODELS = {
     "vad": {"config": {"init_log_var": 1.0, **ROD_STEP}, "train": ROD_DECODER_TRAIN},
 }
 # VAD trained freely, as the rod recipe trained it before issue 32 (every codebook entry and B
-# free): lesson 08's chart before the three options, on the collar rod with the bubbles. One kind
+# free): lesson 08's chart before the four options, on the collar rod with the bubbles. One kind
 # only, since the shipped models must stay under 20 MB; no results page measures it ("tables").
 ROD_FREE_MODELS = {"vad": {"config": {"init_log_var": 1.0}, "train": ROD_TRAIN}}
 RECIPES = {
