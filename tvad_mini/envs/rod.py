@@ -388,13 +388,7 @@ ROD_TRAIN = {"steps": 3000, "lr": 1e-2, "codebook_lr": 0.1, "w_rec": 3.0, "w_con
 # 255-646 s per decoder-only model with 2-4 jobs on 2 cores; 195 s per encoder model. The
 # results pages (docs/results) give every model, rod and seed.
 ROD_STEP = {"action_step": 1.0}
-# Each round of the start search ends aligning the starts (align_starts: a least-squares pose graph
-# over matches between distinctive imprints of different trajectories). Same fresh starts, seeds
-# 0, 1, 2, VAD: plain rod chart R^2 of y 0.75, 0.77, 0.75 (bubbles; before 0.58, 0.27, 0.02) and
-# 0.98, 0.98, 0.99 (gelslim; 0.94, 0.14, 0.89), x and theta 1.00; 100% within 5 mm everywhere,
-# mean error 0.4-0.9 mm. Collar rod, within 5 mm with R = 0.1 I: 62, 72, 50% (bubbles) and
-# 52, 16, 60% (gelslim); its y stays out of the chart (R^2 0.02-0.06).
-ROD_DECODER_TRAIN = {**ROD_TRAIN, "rollout_codebook": True, "start_search_rounds": 4, "align_starts": True}
+ROD_DECODER_TRAIN = {**ROD_TRAIN, "rollout_codebook": True, "start_search_rounds": 4}
 ROD_MODELS = {
     "ae": {"config": ROD_STEP, "train": {"steps": 5000, "lr": 3e-3, "batch_size": 256, "rollout_steps": 3}},
     "e2c": {"config": ROD_STEP, "train": {"steps": 5000, "lr": 3e-3, "batch_size": 256, "w_cons": 0.1,
@@ -402,14 +396,24 @@ ROD_MODELS = {
     "ad": {"config": ROD_STEP, "train": ROD_DECODER_TRAIN},
     "vad": {"config": {"init_log_var": 1.0, **ROD_STEP}, "train": ROD_DECODER_TRAIN},
 }
+# On the plain rod each round of the decoder-only models' start search ends aligning the starts
+# (align_starts: a least-squares pose graph over matches between distinctive imprints of
+# different trajectories). Same fresh starts, seeds 0, 1, 2, VAD: chart R^2 of y 0.75, 0.77, 0.75
+# (bubbles; without it 0.58, 0.27, 0.02) and 0.98, 0.98, 0.99 (gelslim; 0.94, 0.14, 0.89), x and
+# theta 1.00; 100% within 5 mm everywhere, mean error 0.4-0.9 mm. Not on the collar rod: there y
+# stays out of the chart (R^2 0.02-0.06) and control gains on one sensor and loses on the other
+# (within 5 mm, R = 0.1 I: 62, 72, 50% with the bubbles, against 46, 6, 42% without it; 52, 16,
+# 60% with the gelslim, against 48, 56, 44%).
+ROD_PLAIN_MODELS = {**ROD_MODELS, **{kind: {**ROD_MODELS[kind], "train": {**ROD_DECODER_TRAIN, "align_starts": True}}
+                                     for kind in ("ad", "vad")}}
 # VAD trained freely, as the rod recipe trained it before issue 32 (every codebook entry and B
-# free): lesson 08's chart before the four options, on the collar rod with the bubbles. One kind
+# free): lesson 08's chart before the three options, on the collar rod with the bubbles. One kind
 # only, since the shipped models must stay under 20 MB; no results page measures it ("tables").
 ROD_FREE_MODELS = {"vad": {"config": {"init_log_var": 1.0}, "train": ROD_TRAIN}}
 RECIPES = {
     **{f"rod_{sensor}": {"world": {"name": "rod", "settings": {"sensor": sensor, "rod_diameter_mm": 20.0,
                                                                "handle": "plain"}},
-                         "data": {**ROD_DATA, "policy": "in_bounds"}, "models": ROD_MODELS}
+                         "data": {**ROD_DATA, "policy": "in_bounds"}, "models": ROD_PLAIN_MODELS}
        for sensor in SENSORS},
     **{f"rod_collar_{sensor}": {"world": {"name": "rod", "settings": {"sensor": sensor, "rod_diameter_mm": 20.0,
                                                                       "handle": "collar"}},
