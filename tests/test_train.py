@@ -105,7 +105,8 @@ def test_alignment_brings_twin_trajectories_together(env, data):
                                                                    generator=torch.Generator().manual_seed(0))
     before = codebook.start.detach().clone()
     moved = align_starts(model, codebook)
-    gap = float((codebook.start[:n] - codebook.start[n:]).norm(dim=1).mean())
+    after = codebook.start.detach()
+    gap = float((after[:n] - after[n:]).norm(dim=1).mean())
     assert moved > 0.5 and gap < 0.05 * float((before[:n] - before[n:]).norm(dim=1).mean())
     again = RolloutCodebook(model.codebook, actions, model.dynamics)
     with torch.no_grad():
