@@ -29,6 +29,21 @@ DENSITY_WEIGHT = 5.0    # nats of reconstruction per unit of that distance, summ
 CHUNK = 16              # trajectories scored at once (memory: CHUNK * candidates * (T+1) * C floats)
 
 
+def powers(A: torch.Tensor, t1: int) -> torch.Tensor:
+    """A^0 ... A^(t1-1), in A's dtype: (t1, n_z, n_z)."""
+    stacked = [torch.eye(A.shape[0], dtype=A.dtype)]
+    for _ in range(t1 - 1):
+        stacked.append(A @ stacked[-1])
+    return torch.stack(stacked)
+
+
+def drift_of(model, starts: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+    """Each trajectory's rollout of its actions from a zero start, so that its latents are
+    z_{n,t} = A^t c_n + drift_{n,t}: (N, T+1, n_z)."""
+    return torch.cat([torch.zeros(starts.shape[0], 1, starts.shape[1]),
+                      model.dynamics.rollout(torch.zeros_like(starts), actions)], 1)
+
+
 @torch.no_grad()
 def search_starts(model, codebook: RolloutCodebook) -> int:
     """Move each start of `codebook` (the model's, in training form) to its best candidate in
@@ -41,14 +56,7 @@ def search_starts(model, codebook: RolloutCodebook) -> int:
     gaps[traj[:, None] == traj[None, :]] = float("inf")
     near = gaps.topk(K_NEAR, largest=False).indices                         # (C, K)
     del gaps
-    # z_{n,t} = A^t c_n + drift_{n,t}: the drift is the rollout of the actions from a zero start
-    A = model.dynamics.A
-    powers = [torch.eye(A.shape[0])]
-    for _ in range(t1 - 1):
-        powers.append(A @ powers[-1])
-    P = torch.stack(powers)                                                   # (T+1, n_z, n_z)
-    drift = torch.cat([torch.zeros(n, 1, starts.shape[1]),
-                       model.dynamics.rollout(torch.zeros_like(starts), actions)], 1)   # (N, T+1, n_z)
+    P, drift = powers(model.dynamics.A, t1), drift_of(model, starts, actions)
     latents = torch.einsum("tij,nj->nti", P, starts) + drift                # (N, T+1, n_z)
     every = latents.reshape(n * t1, -1)
     goal = every[near].reshape(n, t1, K_NEAR, -1) - drift[:, :, None]        # A^t c = target - drift
@@ -93,13 +101,7 @@ def align_starts(model, codebook: RolloutCodebook) -> float:
     near = gaps[distinct][:, distinct].topk(K_MATCH, largest=False).indices           # (D, K)
     del gaps
     i, j = distinct.repeat_interleave(K_MATCH), distinct[near.reshape(-1)]            # (M,) matched entries
-    A = model.dynamics.A.double()
-    powers = [torch.eye(nz, dtype=torch.float64)]
-    for _ in range(t1 - 1):
-        powers.append(A @ powers[-1])
-    P = torch.stack(powers)                                                           # (T+1, n_z, n_z)
-    drift = torch.cat([torch.zeros(n, 1, nz), model.dynamics.rollout(torch.zeros_like(starts), actions)], 1)
-    drift = drift.reshape(n * t1, nz).double()
+    P, drift = powers(model.dynamics.A.double(), t1), drift_of(model, starts, actions).reshape(n * t1, nz).double()
     # residual of a match: P[t_i] c[n_i] + drift_i - P[t_j] c[n_j] - drift_j; normal equations by blocks
     Pi, Pj, goal = P[time[i]], P[time[j]], drift[j] - drift[i]
     H = torch.zeros(n, n, nz, nz, dtype=torch.float64)
