@@ -6,7 +6,7 @@ import torch
 import tvad_mini as tv
 from tvad_mini.models import make_model
 from tvad_mini.models.codebook import RolloutCodebook
-from tvad_mini.models.start_search import align_starts, search_starts
+from tvad_mini.models.start_search import align_starts, place_starts, search_starts
 from tvad_mini.recipes import cache_path, recipe, recipe_data
 from tvad_mini.training import train
 
@@ -113,6 +113,13 @@ def test_alignment_brings_twin_trajectories_together(env, data):
         again.start.copy_(before)
     align_starts(model, again)
     assert torch.equal(again.start, codebook.start)                      # deterministic
+    matched = RolloutCodebook(model.codebook, actions, model.dynamics)  # every entry matched to its twin's
+    with torch.no_grad():
+        matched.start.copy_(before)
+    entries = torch.arange(n * (data.horizon + 1))
+    place_starts(model, matched, entries, entries + len(entries))
+    placed = matched.start.detach()
+    assert float((placed[:n] - placed[n:]).norm(dim=1).mean()) < 0.01 * float((before[:n] - before[n:]).norm(dim=1).mean())
     with pytest.raises(ValueError, match="align_starts needs start_search_rounds >= 1"):
         train(make_model("ad", env, hidden=16), data, progress=False, steps=1, rollout_codebook=True, align_starts=True)
 

@@ -85,22 +85,30 @@ ALIGN_PRIOR = 0.01      # weight of each start's own place in the alignment's le
 
 
 @torch.no_grad()
-def align_starts(model, codebook: RolloutCodebook) -> float:
-    """Move the starts of `codebook` in place so that matched entries share their latent: the
-    least-squares placement of all starts at once (a pose graph) over the matches between
-    distinctive observations of different trajectories, each start held to its own place with
-    weight ALIGN_PRIOR. Returns the mean distance a start moved. Deterministic; no gradients."""
-    starts, actions, obs = codebook.start, codebook.actions, codebook.obs
-    n, t1, nz = starts.shape[0], actions.shape[1] + 1, starts.shape[1]
-    traj, time = torch.arange(n).repeat_interleave(t1), torch.arange(t1).repeat(n)
+def distinctive_matches(obs: torch.Tensor, n: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """align_starts' matches among the observations (C, *obs) of n trajectories (entry
+    n * (T+1) + t): each distinctive entry i with each of its K_MATCH nearest distinctive entries
+    j of other trajectories, as two index tensors (M,)."""
+    t1 = obs.shape[0] // n
+    traj = torch.arange(n).repeat_interleave(t1)
     flat = obs.reshape(n * t1, -1)
     gaps = torch.cdist(flat, flat)
     gaps[traj[:, None] == traj[None, :]] = float("inf")
     spread = gaps.topk(K_SPREAD, largest=False).values[:, -1]
     distinct = torch.nonzero(spread > spread.quantile(DISTINCT_QUANTILE)).squeeze(1)
     near = gaps[distinct][:, distinct].topk(K_MATCH, largest=False).indices           # (D, K)
-    del gaps
-    i, j = distinct.repeat_interleave(K_MATCH), distinct[near.reshape(-1)]            # (M,) matched entries
+    return distinct.repeat_interleave(K_MATCH), distinct[near.reshape(-1)]
+
+
+@torch.no_grad()
+def place_starts(model, codebook: RolloutCodebook, i: torch.Tensor, j: torch.Tensor) -> float:
+    """Move the starts of `codebook` in place to the least-squares placement (a pose graph) that
+    puts each matched pair of entries i[m], j[m] (indices n * (T+1) + t, (M,) each) on one latent,
+    each start held to its own place with weight ALIGN_PRIOR. Returns the mean distance a start
+    moved."""
+    starts, actions = codebook.start, codebook.actions
+    n, t1, nz = starts.shape[0], actions.shape[1] + 1, starts.shape[1]
+    traj, time = torch.arange(n).repeat_interleave(t1), torch.arange(t1).repeat(n)
     P, drift = powers(model.dynamics.A.double(), t1), drift_of(model, starts, actions).reshape(n * t1, nz).double()
     # residual of a match: P[t_i] c[n_i] + drift_i - P[t_j] c[n_j] - drift_j; normal equations by blocks
     Pi, Pj, goal = P[time[i]], P[time[j]], drift[j] - drift[i]
@@ -116,3 +124,11 @@ def align_starts(model, codebook: RolloutCodebook) -> float:
     placed = torch.linalg.solve(H, (g + ALIGN_PRIOR * old).reshape(-1)).reshape(n, nz)
     starts.copy_(placed.float())
     return float((placed - old).norm(dim=1).mean())
+
+
+@torch.no_grad()
+def align_starts(model, codebook: RolloutCodebook) -> float:
+    """Move the starts of `codebook` in place so that matched entries share their latent:
+    place_starts over distinctive_matches of its observations. Returns the mean distance a
+    start moved. Deterministic; no gradients."""
+    return place_starts(model, codebook, *distinctive_matches(codebook.obs, codebook.start.shape[0]))

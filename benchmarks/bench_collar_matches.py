@@ -1,0 +1,113 @@
+"""What limits the collar rod's chart (issue 32): the start alignment places every trajectory's
+start by least squares over matches between entries of different trajectories, so it is only as
+good as its matches. For a decoder-only model of a rod recipe, this places its codebook's starts
+once per match rule (models.start_search.place_starts; decoder and dynamics as trained, nothing
+retrained). Then it prints the chart's R^2 of each pose coordinate over the training trajectories
+that show it (analysis.chart), the share of the rule's matches that are right (y within RIGHT_MM,
+by the training states) and their median gap in y.
+
+    python benchmarks/bench_collar_matches.py rod_collar_bubbles vad --seed 0
+
+The rules. "as trained": no placement. "library": distinctive_matches, align_starts' own rule,
+from the imprints only. The others use the states, so they are bounds, not methods. "oracle":
+each entry that shows y matched to the K_MATCH entries of other trajectories that show y and
+lie nearest in the pose (each coordinate in units of the state box). "oracle, f kept": a
+random fraction f of those matches. "oracle, p random" / "oracle, p imprint": a fraction p of
+them replaced by a wrong entry that shows y, at random or the imprint-nearest one.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+import torch
+
+from tvad_mini.analysis.chart import affine_r2
+from tvad_mini.analysis.latents import training_states
+from tvad_mini.models.codebook import RolloutCodebook
+from tvad_mini.models.start_search import K_MATCH, distinctive_matches, place_starts
+from tvad_mini.recipes import pretrained, recipe_env, recipe_part, training_shown
+
+Y = 1                   # the state coordinate along the rod, the one the imprint hides
+RIGHT_MM = 3.0
+KEPT = (0.5, 0.25)
+WRONG = (0.1, 0.3)
+
+
+def oracle_matches(states: np.ndarray, seen: np.ndarray, traj: np.ndarray, scale: np.ndarray):
+    """Each entry that shows y (seen (C,)) with its K_MATCH pose-nearest such entries of
+    other trajectories: index arrays i, j (M,)."""
+    idx = np.flatnonzero(seen)
+    pose = states[idx] / scale
+    gaps = np.linalg.norm(pose[:, None] - pose[None], axis=-1)
+    gaps[traj[idx][:, None] == traj[idx][None]] = np.inf
+    near = np.argsort(gaps, axis=1)[:, :K_MATCH]
+    return np.repeat(idx, K_MATCH), idx[near.ravel()]
+
+
+def wrong_substitutes(i, states, obs, seen, traj, how: str, rng):
+    """For each entry i, a wrong partner that shows y: a random one, or the nearest in the
+    imprint among those more than RIGHT_MM away in y."""
+    idx = np.flatnonzero(seen)
+    if how == "random":
+        j = rng.choice(idx, size=len(i))
+        bad = (np.abs(states[j, Y] - states[i, Y]) < RIGHT_MM) | (traj[j] == traj[i])
+        while bad.any():
+            j[bad] = rng.choice(idx, size=int(bad.sum()))
+            bad = (np.abs(states[j, Y] - states[i, Y]) < RIGHT_MM) | (traj[j] == traj[i])
+        return j
+    gaps = torch.cdist(obs[i], obs[idx]).numpy()
+    gaps[(np.abs(states[idx][None, :, Y] - states[i][:, None, Y]) < RIGHT_MM) | (traj[idx][None] == traj[i][:, None])] = np.inf
+    return idx[gaps.argmin(1)]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("recipe", help="a rod recipe, e.g. rod_collar_bubbles")
+    parser.add_argument("kind", choices=["ad", "vad"])
+    parser.add_argument("--seed", type=int, default=0, help="the model's training seed")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    model, data = pretrained(args.recipe, args.kind, seed=args.seed), recipe_part(args.recipe, "train")
+    env, seen = recipe_env(args.recipe), training_shown(args.recipe)
+    states, actions = training_states(data), torch.as_tensor(data.actions, dtype=torch.float32)
+    n, t1 = data.n_traj, data.horizon + 1
+    traj = np.repeat(np.arange(n), t1)
+    obs = model.codebook.obs.reshape(n * t1, -1)
+    shows_by_trajectory = np.repeat(seen.reshape(n, t1, -1).any(axis=1), t1, axis=0)     # (C, d_s)
+    rng = np.random.default_rng(0)
+
+    oracle = oracle_matches(states, seen[:, Y], traj, env.state_high - env.state_low)
+    rules = {"as trained": None, "library": tuple(t.numpy() for t in distinctive_matches(model.codebook.obs, n)),
+             "oracle": oracle}
+    for kept in KEPT:
+        pick = rng.random(len(oracle[0])) < kept
+        rules[f"oracle, {kept:g} kept"] = (oracle[0][pick], oracle[1][pick])
+    for how in ("random", "imprint"):
+        for wrong in WRONG:
+            i, j = oracle[0], oracle[1].copy()
+            swap = rng.random(len(i)) < wrong
+            j[swap] = wrong_substitutes(i[swap], states, obs, seen[:, Y], traj, how, rng)
+            rules[f"oracle, {wrong:g} {how}"] = (i, j)
+
+    for rule, matches in rules.items():
+        start = time.perf_counter()
+        codebook = RolloutCodebook(model.codebook, actions, model.dynamics)
+        row = {"recipe": args.recipe, "kind": args.kind, "seed": args.seed, "rule": rule}
+        if matches is not None:
+            i, j = matches
+            gap = np.abs(states[i, Y] - states[j, Y])
+            row.update(matches=len(i), right=round(float((gap < RIGHT_MM).mean()), 3), median_dy_mm=round(float(np.median(gap)), 2))
+            place_starts(model, codebook, torch.as_tensor(i), torch.as_tensor(j))
+        with torch.no_grad():
+            latents = codebook.mean.numpy()
+        row["chart"] = [round(affine_r2(latents[shows_by_trajectory[:, k]], states[shows_by_trajectory[:, k], k]), 3)
+                        for k in range(states.shape[1])]
+        row["s"] = round(time.perf_counter() - start, 1)
+        print(json.dumps(row), flush=True)
+
+
+if __name__ == "__main__":
+    main()
