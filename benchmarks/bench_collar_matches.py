@@ -3,15 +3,16 @@ start by least squares over matches between entries of different trajectories, s
 good as its matches. For a decoder-only model of a rod recipe, this places its codebook's starts
 once per match rule (models.start_search.place_starts; decoder and dynamics as trained, nothing
 retrained). Then it prints the chart's R^2 of each pose coordinate over the training trajectories
-that show it (analysis.chart), the share of the rule's matches that are right (y within RIGHT_MM,
-by the training states) and their median gap in y.
+that show it (analysis.chart), the shares of the rule's matches that are right (y within RIGHT_MM,
+by the training states) and gross (y apart by more than GROSS_MM), and their median gap in y.
 
     python benchmarks/bench_collar_matches.py rod_collar_bubbles vad --seed 0
 
 The rules. "as trained": no placement. "library": distinctive_matches, align_starts' own rule,
 from the imprints only. The others use the states, so they are bounds, not methods. "oracle":
 each entry that shows y matched to the K_MATCH entries of other trajectories that show y and
-lie nearest in the pose (each coordinate in units of the state box). "oracle, f kept": a
+lie nearest in the pose (each coordinate in units of the state box). "library, gross removed":
+the library's matches less those whose y differ by more than GROSS_MM. "oracle, f kept": a
 random fraction f of those matches. "oracle, p random" / "oracle, p imprint": a fraction p of
 them replaced by a wrong entry that shows y, at random or the imprint-nearest one.
 """
@@ -32,6 +33,7 @@ from tvad_mini.recipes import pretrained, recipe_env, recipe_part, training_show
 
 Y = 1                   # the state coordinate along the rod, the one the imprint hides
 RIGHT_MM = 3.0
+GROSS_MM = 20.0         # a match this far off in y is gross
 KEPT = (0.5, 0.25)
 WRONG = (0.1, 0.3)
 
@@ -80,7 +82,9 @@ def main() -> None:
     rng = np.random.default_rng(0)
 
     oracle = oracle_matches(states, seen[:, Y], traj, env.state_high - env.state_low)
-    rules = {"as trained": None, "library": tuple(t.numpy() for t in distinctive_matches(model.codebook.obs, n)),
+    library = tuple(t.numpy() for t in distinctive_matches(model.codebook.obs, n))
+    fine = np.abs(states[library[0], Y] - states[library[1], Y]) <= GROSS_MM
+    rules = {"as trained": None, "library": library, "library, gross removed": (library[0][fine], library[1][fine]),
              "oracle": oracle}
     for kept in KEPT:
         pick = rng.random(len(oracle[0])) < kept
@@ -99,7 +103,8 @@ def main() -> None:
         if matches is not None:
             i, j = matches
             gap = np.abs(states[i, Y] - states[j, Y])
-            row.update(matches=len(i), right=round(float((gap < RIGHT_MM).mean()), 3), median_dy_mm=round(float(np.median(gap)), 2))
+            row.update(matches=len(i), right=round(float((gap < RIGHT_MM).mean()), 3),
+                       gross=round(float((gap > GROSS_MM).mean()), 3), median_dy_mm=round(float(np.median(gap)), 2))
             place_starts(model, codebook, torch.as_tensor(i), torch.as_tensor(j))
         with torch.no_grad():
             latents = codebook.mean.numpy()
