@@ -200,14 +200,14 @@ def fake_cartpole_results(seeds=(0, 1, 2)):
     runs = [[100.0, 100.0], [150.0, 150.0], [200.0, 100.0]][:len(seeds)]
     methods = {"vad": measured({seed: row(steps) for seed, steps in zip(seeds, runs)}), "none": measured({None: row([5, 5])})}
     return {"methods": {"gelslim": methods}, "seeds": list(seeds), "noise": (2.0, 5.0, 0.1),
-            "protocol": {"n_trials": 2, "max_steps": 200, "seed": 0},
+            "protocol": {"n_trials": 2, "max_steps": 200, "seed": 0, "r": 0.01},
             "differences": {"gelslim": contrasts(methods, ("steps",))}}
 
 
 def test_table3_layout():
     from tvad_mini.protocols.cartpole import table3_tables
     text = table3_tables(fake_cartpole_results())
-    assert "## Table 3, gelslim" in text and "at most 200 steps" in text
+    assert "## Table 3, gelslim" in text and "at most 200 steps" in text and "R = 0.01 I" in text
     # ours over the seeds, the paper's in brackets, the range over the seeds, how the trials ended
     assert "| VAD (ours) | 150.00 · 133.33 [" in text and "(73.06) | 0.00 (23.25) | 0.0500 (0.09267) | 100.00 to 150.00 | 1 / 0 / 1 |" in text
     assert "| no correction | 5.00 | 0.00 | 0.0500 | 5.00 to 5.00 | 1 / 0 / 1 |" in text
@@ -241,7 +241,7 @@ def fake_aliasing_cost_results():
                 "two_sided_starts": np.array([True, False]), "both_sides": 0.95, "knows_y": 0.5, "towards": float("nan"), **CHART}
     pole = {"steps": np.array([100.0, 100.0]), "angle": 0.01, ("ended", "slip"): np.zeros(2), ("ended", "drop"): np.zeros(2),
             ("ended", "cap"): np.ones(2), "aliased_seen": 0.02}
-    return {"seeds": [0], "tolerance_mm": 5.0, "protocol": {"n_trials": 2, "max_steps": 200},
+    return {"seeds": [0], "tolerance_mm": 5.0, "protocol": {"n_trials": 2, "max_steps": 200, "r": 0.01},
             "bounds": {"moving block": {"state": {**bound, "reached": 1.0}, "observation, nearest": bound},
                        "cartpole": {"state": {**bound, "reached": 1.0}}},
             "rod": {"bubbles": {"plain": {"vad": measured({0: rod_row(0)})}, "collar": {"vad": measured({0: rod_row(1)})}}},
@@ -257,6 +257,7 @@ def test_aliasing_cost_layout():
     assert "| VAD (ours) | 95% | 50% | - |" in text
     assert "What each chart carries on the collar rod, bubbles" in text and f"| VAD (ours) | 0 {CHART_ROW}" in text
     assert "| perfect encoder | 100.0 | 0 / 0 / 2 | 2% |" in text
+    assert "(2 trials of at most 200 steps, latent LQR with R = 0.01 I)" in text
 
 
 def test_quick_aliasing_cost_run(tmp_path, capsys):

@@ -183,7 +183,7 @@ def aliasing_cost_tables(results: dict) -> str:
                   chart_table(rows["collar"], rod.COORDINATES, rod.ACTIONS)]
     for sensor, methods in results["cartpole"].items():
         parts.append(f"## Table 3 on the cartpole holding the collar, {sensor} ({protocol['n_trials']} trials of at most "
-                     f"{protocol['max_steps']} steps)\n" + pole_table(methods))
+                     f"{protocol['max_steps']} steps, latent LQR with R = {protocol['r']:g} I)\n" + pole_table(methods))
     return "\n\n".join(parts)
 
 

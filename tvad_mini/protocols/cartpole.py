@@ -168,9 +168,16 @@ def reached(trials: Trials) -> float:
     return trials.alive(trials.horizon)
 
 
-# `python -m tvad_mini reproduce cartpole` (tvad_mini.reproduce): Table 3.
-TABLE3 = {"n_trials": 20, "max_steps": 200, "seed": 0}     # 20 trials (paper), capped at 200 steps
-TABLE3_QUICK = {"n_trials": 5, "max_steps": 50, "seed": 0}
+# `python -m tvad_mini reproduce cartpole` (tvad_mini.reproduce): Table 3, 20 trials (paper) capped
+# at 200 steps, the models' latent LQR with R = CARTPOLE_R I. The low level must undo each push
+# before the next one comes; at R = 0.1 I one regrasp leaves about 0.56-0.59 of a small y error
+# for the typical model, at 0.01 I 0.27-0.29 (lesson 07, seeds 0-2). Issue 32's notes measured VAD
+# on seeds 0-4, both sensors: at 0.1 I 3 of the 10 models survived >= 190 steps on these trials,
+# at 0.01 I all 10 survived all 200, on these trials and on trial seed 1 (no choice made there);
+# AD gained on every seed but one, where it was equal (benchmarks/bench_lqr_weights.py cartpole).
+CARTPOLE_R = 0.01
+TABLE3 = {"n_trials": 20, "max_steps": 200, "seed": 0, "r": CARTPOLE_R}
+TABLE3_QUICK = {"n_trials": 5, "max_steps": 50, "seed": 0, "r": CARTPOLE_R}
 ENDINGS = ("slip", "drop", "cap")
 
 
@@ -230,7 +237,8 @@ def table3_tables(results: dict) -> str:
     the noise."""
     protocol = results["protocol"]
     parts = [f"Ours (paper). {protocol['n_trials']} trials (paper: 20) of at most {protocol['max_steps']} steps per seed; "
-             f"low level: the rod world's models with latent LQR, or a reference; the noisy oracle sees the pose with "
+             f"low level: the rod world's models with latent LQR (Q = I, R = {protocol['r']:g} I), or a reference; "
+             f"the noisy oracle sees the pose with "
              f"Gaussian noise of std {results['noise']} (mm, mm, rad). {seeds_note(results)}"]
     spread_column = len(results["seeds"]) > 1
     for sensor, methods in results["methods"].items():
