@@ -12,7 +12,11 @@ The rules. "as trained": no placement. "library": distinctive_matches, align_sta
 from the imprints only. The others use the states, so they are bounds, not methods. "oracle":
 each entry that shows y matched to the K_MATCH entries of other trajectories that show y and
 lie nearest in the pose (each coordinate in units of the state box). "library, gross removed":
-the library's matches less those whose y differ by more than GROSS_MM. "oracle, f kept": a
+the library's matches less those whose y differ by more than GROSS_MM. "library, both show y" /
+"library, not both blind": those whose two entries both show y / not both hide it. "library,
+both above the median dimension" is from the imprints only: those whose two entries' local
+dimension (Levina-Bickel over the K_LID nearest imprints of other trajectories) lies above its
+median, since a blind entry's imprints vary with x and theta only. "oracle, f kept": a
 random fraction f of those matches. "oracle, p random" / "oracle, p imprint": a fraction p of
 them replaced by a wrong entry that shows y, at random or the imprint-nearest one.
 """
@@ -36,6 +40,7 @@ RIGHT_MM = 3.0
 GROSS_MM = 20.0         # a match this far off in y is gross
 KEPT = (0.5, 0.25)
 WRONG = (0.1, 0.3)
+K_LID = 20              # neighbours of the local-dimension estimate
 
 
 def oracle_matches(states: np.ndarray, seen: np.ndarray, traj: np.ndarray, scale: np.ndarray):
@@ -47,6 +52,15 @@ def oracle_matches(states: np.ndarray, seen: np.ndarray, traj: np.ndarray, scale
     gaps[traj[idx][:, None] == traj[idx][None]] = np.inf
     near = np.argsort(gaps, axis=1)[:, :K_MATCH]
     return np.repeat(idx, K_MATCH), idx[near.ravel()]
+
+
+def local_dimension(obs: torch.Tensor, traj: np.ndarray) -> np.ndarray:
+    """Levina-Bickel estimate of each entry's local dimension among the imprints (C, D) of other
+    trajectories (traj (C,) each entry's trajectory): (C,)."""
+    gaps = torch.cdist(obs, obs)
+    gaps[torch.as_tensor(traj[:, None] == traj[None])] = float("inf")
+    near = gaps.topk(K_LID, largest=False).values.numpy()
+    return 1.0 / np.log(near[:, -1:] / near[:, :-1]).mean(1)
 
 
 def wrong_substitutes(i, states, obs, seen, traj, how: str, rng):
@@ -86,6 +100,12 @@ def main() -> None:
     fine = np.abs(states[library[0], Y] - states[library[1], Y]) <= GROSS_MM
     rules = {"as trained": None, "library": library, "library, gross removed": (library[0][fine], library[1][fine]),
              "oracle": oracle}
+    both, either = seen[library[0], Y] & seen[library[1], Y], seen[library[0], Y] | seen[library[1], Y]
+    dimension = local_dimension(obs, traj)
+    high = (dimension[library[0]] > np.median(dimension)) & (dimension[library[1]] > np.median(dimension))
+    for rule, keep in (("library, both show y", both), ("library, not both blind", either),
+                       ("library, both above the median dimension", high)):
+        rules[rule] = (library[0][keep], library[1][keep])
     for kept in KEPT:
         pick = rng.random(len(oracle[0])) < kept
         rules[f"oracle, {kept:g} kept"] = (oracle[0][pick], oracle[1][pick])
