@@ -102,7 +102,8 @@ def main() -> None:
              "oracle": oracle}
     both, either = seen[library[0], Y] & seen[library[1], Y], seen[library[0], Y] | seen[library[1], Y]
     dimension = local_dimension(obs, traj)
-    high = (dimension[library[0]] > np.median(dimension)) & (dimension[library[1]] > np.median(dimension))
+    above = dimension > np.median(dimension)
+    high = above[library[0]] & above[library[1]]
     for rule, keep in (("library, both show y", both), ("library, not both blind", either),
                        ("library, both above the median dimension", high)):
         rules[rule] = (library[0][keep], library[1][keep])
