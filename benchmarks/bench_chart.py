@@ -11,9 +11,15 @@ is one of these commands.
     python benchmarks/bench_chart.py rod_collar_bubbles vad '{}' '{}' --from-pose
     python benchmarks/bench_chart.py rod_collar_bubbles ad '{"rollout_codebook": true}' --seed 1
     python benchmarks/bench_chart.py rod_collar_bubbles vad '{"rollout_codebook": true, "start_search_rounds": 4}' '{"action_step": 1.0}'
+    python benchmarks/bench_chart.py rod_collar_gelslim vad '{"start_search_rounds": 0}' --from-pose --bounds 100
 
-`--from-pose` starts the codebook at the true pose, standardised per coordinate: a diagnostic
-(does training keep a chart that carries y?), not a method, since it uses the states.
+`--from-pose` starts the codebook at the true pose s, centred, as the latent B s: the chart in
+which a regrasp u (the pose's change) moves the latent by B u, as the rollouts move it. A
+diagnostic (does training keep a chart that carries y?), not a method, since it uses the states.
+`--bounds N` also runs N other fresh starts (seed BOUNDS_SEED) with the model (R = 0.1 I) and
+with the ideal controllers that know the observation (the perfect encoder) and the history (the
+perfect filter), and prints each one's share within 5 mm, in all and by the start's |y| (on
+the collar rod no training imprint shows the collar beyond |y| = 45 mm, with either sensor).
 """
 from __future__ import annotations
 
@@ -33,6 +39,8 @@ from tvad_mini.training import TrainConfig, train
 from tvad_mini.trials import control_trials
 
 STARTS = {"n_trials": 50, "seed": 7}      # fresh starts: the protocol's are seed 0
+BOUNDS_SEED = 11
+Y_BANDS_MM = (0, 20, 40, 61)              # bands of the start's |y| for --bounds
 
 
 def main() -> None:
@@ -42,9 +50,13 @@ def main() -> None:
     parser.add_argument("train", nargs="?", default="{}", help="training options that replace the recipe's (JSON)")
     parser.add_argument("config", nargs="?", default="{}", help="model settings that replace the recipe's (JSON)")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--from-pose", action="store_true", help="start the codebook at the standardised true pose")
+    parser.add_argument("--from-pose", action="store_true", help="start the codebook at the true pose, as B s")
     parser.add_argument("--save", metavar="PATH", help="also save the trained model there (to look at its chart)")
+    parser.add_argument("--bounds", type=int, default=0, metavar="N",
+                        help="also N starts with the model and the perfect encoder and filter, by the start's |y|")
     args = parser.parse_args()
+    if args.bounds < 0:
+        parser.error(f"--bounds must be a number of starts (0 or more), got {args.bounds}")
     torch.set_num_threads(1)
     train_options, config = json.loads(args.train), json.loads(args.config)
     spec, env, data = recipe(args.recipe, args.kind, args.seed), recipe_env(args.recipe), recipe_part(args.recipe, "train")
@@ -52,11 +64,13 @@ def main() -> None:
     if args.from_pose:
         if not model.decoder_only:
             parser.error("--from-pose needs a decoder-only kind (ad or vad)")
+        if env.state_dim != env.action_dim:
+            parser.error("--from-pose needs a world whose action is the pose's change (the rod's regrasp)")
         model.attach_training_data(torch.as_tensor(data.obs, dtype=torch.float32),
                                    torch.as_tensor(data.actions, dtype=torch.float32))
-        states = training_states(data)
-        with torch.no_grad():
-            model.codebook.mean.copy_(torch.as_tensor((states - states.mean(0)) / states.std(0), dtype=torch.float32))
+        states = torch.as_tensor(training_states(data), dtype=torch.float32)
+        with torch.no_grad():      # in B's units, so that the rollouts z + B u keep the chart the starts begin in
+            model.codebook.mean.copy_((states - states.mean(0)) @ model.B.T)
     start = time.perf_counter()
     train(model, data, seed=args.seed, progress=False, config=TrainConfig.make(**{**spec["train"], **train_options}))
     seconds = time.perf_counter() - start
@@ -76,7 +90,24 @@ def main() -> None:
         controller = LQR(model, *spread_weights(latents, env.action_low, env.action_high, r))
         trials = control_trials(env, model, controller, STARTS["n_trials"], rod.TABLE2["steps"], STARTS["seed"])
         row[f"within_5mm_spread_r{r:g}"] = round(float(np.mean(trials.errors <= rod.TOLERANCE_MM)), 2)
+    if args.bounds:
+        row["bounds"] = bounds(env, model, args.bounds)
     print(json.dumps(row), flush=True)
+
+
+def bounds(env, model, n_trials: int) -> dict:
+    """Shares within 5 mm of n_trials starts (seed BOUNDS_SEED) for the model and the perfect
+    encoder and filter: in all, and per band of the start's |y| (Y_BANDS_MM)."""
+    errors = {"model": rod.lqr_trials(env, model, n_trials=n_trials, seed=BOUNDS_SEED)}
+    for knows, name in (("observation", "perfect encoder"), ("history", "perfect filter")):
+        errors[name] = rod.ideal_trials(env, knows, n_trials=n_trials, seed=BOUNDS_SEED)
+    start_y = np.abs(errors["model"].trajectory["states"][:, 0, 1])
+    out = {name: round(rod.reached(trials), 2) for name, trials in errors.items()}
+    for low, high in zip(Y_BANDS_MM[:-1], Y_BANDS_MM[1:]):
+        band = (start_y >= low) & (start_y < high)
+        out[f"|y| {low}-{high} mm"] = {"starts": int(band.sum()), **{
+            name: round(float(np.mean(trials.errors[band] <= rod.TOLERANCE_MM)), 2) for name, trials in errors.items()}}
+    return out
 
 
 if __name__ == "__main__":
