@@ -4,7 +4,11 @@ good as its matches. For a decoder-only model of a rod recipe, this places its c
 once per match rule (models.start_search.place_starts; decoder and dynamics as trained, nothing
 retrained). Then it prints the chart's R^2 of each pose coordinate over the training trajectories
 that show it (analysis.chart), the shares of the rule's matches that are right (y within RIGHT_MM,
-by the training states) and gross (y apart by more than GROSS_MM), and their median gap in y.
+by the training states) and gross (y apart by more than GROSS_MM), their median gap in y, and
+the share of the trajectories that show y which the matches link. First it prints how well each
+data-only score below tells the entries that show y (ROC AUC), and, by |y|, how often an entry
+that shows y has its imprint-nearest such entry of another trajectory on the collar's other side
+(gross).
 
     python benchmarks/bench_collar_matches.py rod_collar_bubbles vad --seed 0
 
@@ -16,7 +20,13 @@ the library's matches less those whose y differ by more than GROSS_MM. "library,
 "library, not both blind": those whose two entries both show y / not both hide it. "library,
 both above the median dimension" is from the imprints only: those whose two entries' local
 dimension (Levina-Bickel over the K_LID nearest imprints of other trajectories) lies above its
-median, since a blind entry's imprints vary with x and theta only. "oracle, f kept": a
+median, since a blind entry's imprints vary with x and theta only. "library, both sensitive
+to u_y" is from the model and the imprints only: those whose two entries' decoded imprint moves
+more than its median under a move of the latent along B's u_y column (the decoder's tangent
+along the rod, from the latent the model gave the entry); "..., tangents agree" keeps of those
+the ones whose two tangents point alike (cosine above TANGENT_COS): where the collar's imprint
+does not tell its side, a move along the rod brings the collar into view on one side and takes
+it out on the other. "oracle, f kept": a
 random fraction f of those matches. "oracle, p random" / "oracle, p imprint": a fraction p of
 them replaced by a wrong entry that shows y, at random or the imprint-nearest one.
 """
@@ -27,6 +37,7 @@ import json
 import time
 
 import numpy as np
+import scipy.stats
 import torch
 
 from tvad_mini.analysis.chart import affine_r2
@@ -41,6 +52,9 @@ GROSS_MM = 20.0         # a match this far off in y is gross
 KEPT = (0.5, 0.25)
 WRONG = (0.1, 0.3)
 K_LID = 20              # neighbours of the local-dimension estimate
+TANGENT_STEP = 2.0      # the tangent's finite difference: u_y = +-TANGENT_STEP (mm)
+TANGENT_COS = 0.5
+BANDS_MM = (0, 10, 20, 25, 30, 35, 60)   # |y| bands of the other-side share
 
 
 def oracle_matches(states: np.ndarray, seen: np.ndarray, traj: np.ndarray, scale: np.ndarray):
@@ -61,6 +75,35 @@ def local_dimension(obs: torch.Tensor, traj: np.ndarray) -> np.ndarray:
     gaps[torch.as_tensor(traj[:, None] == traj[None])] = float("inf")
     near = gaps.topk(K_LID, largest=False).values.numpy()
     return 1.0 / np.log(near[:, -1:] / near[:, :-1]).mean(1)
+
+
+@torch.no_grad()
+def y_tangents(model) -> np.ndarray:
+    """The decoder's tangent along the rod at each codebook latent: the change of the decoded
+    imprint per mm of u_y (central difference along B's u_y column), (C, D)."""
+    latents, step = model.codebook.mean, TANGENT_STEP * model.B[:, Y]
+    decoded = lambda z: torch.sigmoid(model.decoder(z)).flatten(1)
+    return ((decoded(latents + step) - decoded(latents - step)) / (2 * TANGENT_STEP)).numpy()
+
+
+def other_side_by_band(states: np.ndarray, obs: torch.Tensor, seen: np.ndarray, traj: np.ndarray) -> dict:
+    """Per |y| band of BANDS_MM: the share of the entries that show y (seen (C,)) whose
+    imprint-nearest such entry of another trajectory is more than GROSS_MM away in y."""
+    idx = np.flatnonzero(seen)
+    gaps = torch.cdist(obs[idx], obs[idx])
+    gaps[torch.as_tensor(traj[idx][:, None] == traj[idx][None])] = float("inf")
+    partner = idx[gaps.argmin(1).numpy()]
+    gross, size = np.abs(states[idx, Y] - states[partner, Y]) > GROSS_MM, np.abs(states[idx, Y])
+    return {f"{low}-{high} mm": round(float(gross[(size >= low) & (size < high)].mean()), 3)
+            for low, high in zip(BANDS_MM[:-1], BANDS_MM[1:]) if ((size >= low) & (size < high)).any()}
+
+
+def auc(score: np.ndarray, positive: np.ndarray) -> float:
+    """ROC AUC of `score` (C,) for the bool labels `positive` (C,): the chance that a positive
+    entry scores above a negative one (ties count half)."""
+    ranks = scipy.stats.rankdata(score)
+    p = int(positive.sum())
+    return float((ranks[positive].sum() - p * (p + 1) / 2) / (p * (len(score) - p)))
 
 
 def wrong_substitutes(i, states, obs, seen, traj, how: str, rng):
@@ -104,8 +147,19 @@ def main() -> None:
     dimension = local_dimension(obs, traj)
     above = dimension > np.median(dimension)
     high = above[library[0]] & above[library[1]]
+    tangents = y_tangents(model)
+    sensitivity = np.linalg.norm(tangents, axis=1)
+    sensitive = sensitivity > np.median(sensitivity)
+    moved = sensitive[library[0]] & sensitive[library[1]]
+    unit = tangents / np.maximum(sensitivity[:, None], 1e-12)
+    alike = (unit[library[0]] * unit[library[1]]).sum(1) > TANGENT_COS
+    print(json.dumps({"recipe": args.recipe, "kind": args.kind, "seed": args.seed,
+                      "AUC for showing y": {"local dimension": round(auc(dimension, seen[:, Y]), 3),
+                                            "sensitivity to u_y": round(auc(sensitivity, seen[:, Y]), 3)},
+                      "other side, by |y|": other_side_by_band(states, obs, seen[:, Y], traj)}), flush=True)
     for rule, keep in (("library, both show y", both), ("library, not both blind", either),
-                       ("library, both above the median dimension", high)):
+                       ("library, both above the median dimension", high), ("library, both sensitive to u_y", moved),
+                       ("library, both sensitive to u_y, tangents agree", moved & alike)):
         rules[rule] = (library[0][keep], library[1][keep])
     for kept in KEPT:
         pick = rng.random(len(oracle[0])) < kept
@@ -117,6 +171,7 @@ def main() -> None:
             j[swap] = wrong_substitutes(i[swap], states, obs, seen[:, Y], traj, how, rng)
             rules[f"oracle, {wrong:g} {how}"] = (i, j)
 
+    shows_y = seen.reshape(n, t1, -1)[:, :, Y].any(axis=1)                              # (N,)
     for rule, matches in rules.items():
         start = time.perf_counter()
         codebook = RolloutCodebook(model.codebook, actions, model.dynamics)
@@ -125,7 +180,8 @@ def main() -> None:
             i, j = matches
             gap = np.abs(states[i, Y] - states[j, Y])
             row.update(matches=len(i), right=round(float((gap < RIGHT_MM).mean()), 3),
-                       gross=round(float((gap > GROSS_MM).mean()), 3), median_dy_mm=round(float(np.median(gap)), 2))
+                       gross=round(float((gap > GROSS_MM).mean()), 3), median_dy_mm=round(float(np.median(gap)), 2),
+                       linked=round(float(np.isin(np.flatnonzero(shows_y), np.concatenate([traj[i], traj[j]])).mean()), 3))
             place_starts(model, codebook, torch.as_tensor(i), torch.as_tensor(j))
         with torch.no_grad():
             latents = codebook.mean.numpy()
