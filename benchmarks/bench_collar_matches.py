@@ -135,7 +135,8 @@ def main() -> None:
     n, t1 = data.n_traj, data.horizon + 1
     traj = np.repeat(np.arange(n), t1)
     obs = model.codebook.obs.reshape(n * t1, -1)
-    shows_by_trajectory = np.repeat(seen.reshape(n, t1, -1).any(axis=1), t1, axis=0)     # (C, d_s)
+    trajectory_shows = seen.reshape(n, t1, -1).any(axis=1)                              # (N, d_s)
+    shows_by_trajectory = np.repeat(trajectory_shows, t1, axis=0)                        # (C, d_s)
     rng = np.random.default_rng(0)
 
     oracle = oracle_matches(states, seen[:, Y], traj, env.state_high - env.state_low)
@@ -171,7 +172,6 @@ def main() -> None:
             j[swap] = wrong_substitutes(i[swap], states, obs, seen[:, Y], traj, how, rng)
             rules[f"oracle, {wrong:g} {how}"] = (i, j)
 
-    shows_y = seen.reshape(n, t1, -1)[:, :, Y].any(axis=1)                              # (N,)
     for rule, matches in rules.items():
         start = time.perf_counter()
         codebook = RolloutCodebook(model.codebook, actions, model.dynamics)
@@ -181,7 +181,7 @@ def main() -> None:
             gap = np.abs(states[i, Y] - states[j, Y])
             row.update(matches=len(i), right=round(float((gap < RIGHT_MM).mean()), 3),
                        gross=round(float((gap > GROSS_MM).mean()), 3), median_dy_mm=round(float(np.median(gap)), 2),
-                       linked=round(float(np.isin(np.flatnonzero(shows_y), np.concatenate([traj[i], traj[j]])).mean()), 3))
+                       linked=round(float(np.isin(np.flatnonzero(trajectory_shows[:, Y]), np.concatenate([traj[i], traj[j]])).mean()), 3))
             place_starts(model, codebook, torch.as_tensor(i), torch.as_tensor(j))
         with torch.no_grad():
             latents = codebook.mean.numpy()
