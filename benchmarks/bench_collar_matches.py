@@ -82,8 +82,8 @@ def y_tangents(model) -> np.ndarray:
     """The decoder's tangent along the rod at each codebook latent: the change of the decoded
     imprint per mm of u_y (central difference along B's u_y column), (C, D)."""
     latents, step = model.codebook.mean, TANGENT_STEP * model.B[:, Y]
-    decoded = lambda z: torch.sigmoid(model.decoder(z)).flatten(1)
-    return ((decoded(latents + step) - decoded(latents - step)) / (2 * TANGENT_STEP)).numpy()
+    change = model.decode(latents + step) - model.decode(latents - step)
+    return (change.flatten(1) / (2 * TANGENT_STEP)).numpy()
 
 
 def other_side_by_band(states: np.ndarray, obs: torch.Tensor, seen: np.ndarray, traj: np.ndarray) -> dict:
