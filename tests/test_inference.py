@@ -249,3 +249,38 @@ def test_track_of_a_row_does_not_depend_on_its_batch_mates(kind):
     together = track([0, 1, 2, 3, 4, 5])
     for rows in ([2], [2, 5], [5, 0, 2]):
         torch.testing.assert_close(track(rows)[rows.index(2)], together[2], atol=1e-5, rtol=0)
+
+
+def test_tracker_walls_put_candidates_at_the_range_end(ad, data):
+    """Where the world carried out less of a move than was applied (the state box stopped it),
+    a tracker with `walls` puts every candidate at the codebook's range end in that direction,
+    in action units (w = B^+ z); elsewhere it moves them as a tracker told the move itself."""
+    obs = data.obs[:2]
+    applied = torch.tensor([[3.0, 1.0], [-2.0, 0.0]])
+    executed = torch.tensor([[1.0, 1.0], [-2.0, 0.0]])          # row 0's first move fell short
+    options = {"n_candidates": 8, "seed": 2, "start_steps": 3, "update_steps": 0}
+    walls, plain = LatentTracker(ad, walls=True, **options), LatentTracker(ad, **options)
+    for tracker in (walls, plain):
+        tracker.reset(obs[:, 0])
+    walls.update(applied, obs[:, 1], executed)
+    plain.update(executed, obs[:, 1])
+    to_units = torch.linalg.pinv(ad.B.detach())
+    units, w, w_plain = (z @ to_units.T for z in (ad.codebook.mean.detach(), walls.candidates, plain.candidates))
+    assert torch.allclose(w[0, :, 0], units[:, 0].max().expand(8), atol=1e-4)
+    assert torch.allclose(w[0, :, 1], w_plain[0, :, 1], atol=1e-4)
+    assert torch.allclose(walls.candidates[1], plain.candidates[1])
+    assert torch.equal(walls.actions[-1], executed)               # the rolled-back scores use the move carried out
+    with pytest.raises(ValueError, match="executed must have shape"):
+        walls.update(applied, obs[:, 2], np.zeros((2, 3)))
+    with pytest.raises(ValueError, match="walls"):
+        TrackerConfig(walls="yes")
+
+
+def test_tracker_without_walls_ignores_the_executed_moves(ad, data):
+    obs, actions = data.obs[:2], data.actions[:2]
+    runs = []
+    for executed in (None, np.zeros((2, 2))):
+        tracker = LatentTracker(ad, n_candidates=8, seed=5, start_steps=3, update_steps=2)
+        tracker.reset(obs[:, 0])
+        runs.append(tracker.update(actions[:, 0], obs[:, 1], executed))
+    assert torch.equal(runs[0], runs[1])

@@ -60,3 +60,39 @@ def test_closed_loop_arguments(env, models):
     for steps in (0, 2.5):
         with pytest.raises(ValueError, match="steps"):
             tv.closed_loop(env, models["ae"], tv.LQR(models["ae"]), starts, goals, steps=steps)
+
+
+def test_executed_actions_are_cut_short_by_the_state_box(env):
+    """Every world reports the move carried out: the applied action, less where the state box
+    stopped it."""
+    rod = tv.make_env("rod", handle="collar")
+    states = np.array([[0.0, 58.0, 0.0], [0.0, 0.0, 0.0]])
+    np.testing.assert_allclose(rod.executed_actions(states, np.array([[1.0, 9.0, 0.0], [1.0, -4.0, 0.1]])),
+                               [[1.0, 2.0, 0.0], [1.0, -4.0, 0.1]])
+    np.testing.assert_array_equal(env.executed_actions(np.array([[0, 5]]), np.array([[-2.6, 1.2]])), [[0, 1]])
+    cartpole = tv.make_env("cartpole")
+    u = cartpole.sample_actions(3, 0)
+    np.testing.assert_allclose(cartpole.executed_actions(np.zeros((3, 3)), u), cartpole.applied_actions(u))
+
+
+class IntoTheCorner:
+    """A controller that always pushes the block towards cell (0, 0)."""
+
+    def act(self, z, z_goal):
+        return np.full((len(z), 2), -3.0)
+
+
+def test_closed_loop_tells_a_walls_tracker_the_moves_carried_out(env, models):
+    """From the grid's corner every move into it is stopped: a walls tracker's candidates then
+    sit at the codebook's range end in both action units, a plain tracker's do not."""
+    model = models["vad"]
+    starts = np.zeros((2, 2), dtype=np.int64)
+    goals = np.repeat(env.goal_states(1, 0), 2, axis=0)
+    to_units = np.linalg.pinv(model.B.detach().numpy())
+    low = (model.codebook.mean.detach().numpy() @ to_units.T).min(0)
+    for walls in (False, True):
+        trials = tv.closed_loop(env, model, IntoTheCorner(), starts, goals, steps=2, seed=0,
+                                tracker=tv.TrackerConfig(n_candidates=8, walls=walls, update_steps=0))
+        np.testing.assert_array_equal(trials.trajectory["states"][:, -1], starts)
+        units = trials.trajectory["candidates"][:, -1] @ to_units.T          # (2, 8, 2)
+        assert np.allclose(units, low, atol=1e-4) == walls

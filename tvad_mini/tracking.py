@@ -2,7 +2,8 @@
 
 `LatentTracker` keeps K latent candidates per trajectory like a particle filter: each is
 scored by how well its trajectory, rolled back through the dynamics, explains every
-observation seen, and the best one is returned.
+observation seen, and the best one is returned. With `walls`, a move the world cut short puts
+the candidates at the end of the training data's range (`at_walls`).
 """
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ import torch
 from .models.latent_models import LatentModel
 from .models.loss import bce
 from .models.search import SearchConfig, pick, refine
-from .settings import Settings, count, positive, real
+from .settings import Settings, count, flag, positive, real
 
 
 @dataclass(frozen=True)
@@ -33,6 +34,7 @@ class TrackerConfig(Settings):
     update_lr: float = positive(0.1)
     update_tol: float = real(0.01, minimum=0.0)    # an update stops once converged (BCE; 0: never)
     window: int | None = count(None, optional=True)   # score on the latest `window` observations only
+    walls: bool = flag(False)                      # a move the world cut short puts the candidates at its range end
 
     def start_search(self) -> SearchConfig:
         """The inference search that starts the candidates."""
@@ -56,6 +58,11 @@ class LatentTracker:
     BCE against every observation seen, or only the latest `window` ones (for a world that
     also moves by itself, unknown to the dynamics). For AE/E2C the latent is simply the
     encoder's (K = 1). `candidates` (B, K, n_z) is the current set, `losses` (B, K) their scores.
+
+    update(action, obs, executed) also takes the move the world carried out (env.executed_actions),
+    which is less than `action` where the state box stopped it. With config.walls the candidates
+    move by it, and where it fell short they are put at the range end (at_walls); otherwise
+    `executed` is ignored.
     """
 
     def __init__(self, model: LatentModel, config: TrackerConfig = TRACKER, **options):
@@ -76,16 +83,18 @@ class LatentTracker:
         z, self.candidates, self.losses = self.model.search(obs, self.config.start_search())
         return z
 
-    def update(self, action, obs) -> torch.Tensor:
-        """action (B, n_u) taken after the last observation, the new obs (B, *obs_shape) -> z (B, n_z)."""
+    def update(self, action, obs, executed=None) -> torch.Tensor:
+        """action (B, n_u) taken after the last observation, the new obs (B, *obs_shape) and,
+        optionally, the move the world carried out (B, n_u) -> z (B, n_z)."""
         if not self.observations:
             raise RuntimeError("call reset(obs) before update(action, obs)")
         action, obs = self.model.check_action(action), self.model.check_obs(obs)
-        if len(action) != len(self.observations[0]) or len(obs) != len(action):
-            raise ValueError(f"action and obs must have B = {len(self.observations[0])} rows, "
-                             f"got {len(action)} and {len(obs)}")
+        moved = action if executed is None or not self.config.walls else self.model.check_action(executed, "executed")
+        if len(action) != len(self.observations[0]) or len(obs) != len(action) or len(moved) != len(action):
+            raise ValueError(f"action, obs and executed must have B = {len(self.observations[0])} rows, "
+                             f"got {len(action)}, {len(obs)} and {len(moved)}")
         self.observations.append(obs)
-        self.actions.append(action)
+        self.actions.append(moved)
         window = self.config.window
         if window is not None:
             self.observations = self.observations[-window:]
@@ -95,13 +104,33 @@ class LatentTracker:
         decoder = self.model.decoder
         with torch.no_grad():
             _, _, std = self.model.codebook.stats()
-            z = self.model.dynamics(self.candidates, action[:, None])
+            z = self.model.dynamics(self.candidates, moved[:, None])
             noise = torch.randn(z.shape[1:], generator=self.gen)      # (K, n_z), the same for every row:
             z = z + self.config.process_noise * std * noise          # a row's track is its own alone
+            if moved is not action:
+                z = self.at_walls(z, action, moved)
         self.candidates = refine(decoder, z, obs, self.config.update_steps, self.config.update_lr, self.config.update_tol)
         with torch.no_grad():
             self.losses = self.window_losses(self.candidates)
             return pick(self.candidates, self.losses)
+
+    def at_walls(self, z: torch.Tensor, action: torch.Tensor, moved: torch.Tensor) -> torch.Tensor:
+        """Candidates z (B, K, n_z) after a move: in each action dimension where the move
+        carried out `moved` (B, n_u) fell short of `action`, the state box stopped it, so each
+        candidate's coordinate in action units, w = B^+ z, is set to the end of the codebook's
+        range in that direction (z moves along B's column). The perfect filter knows the box;
+        this is the same knowledge taken from the training data, and it holds where the chart is
+        affine in the state (analysis.chart): on the moving block's shipped chart it harms."""
+        short = (action - moved).abs() > 1e-6                                   # (B, n_u)
+        if not short.any():
+            return z
+        B = self.model.B.detach()
+        to_units = torch.linalg.pinv(B)                                         # (n_u, n_z)
+        units = self.model.codebook.mean.detach() @ to_units.T                  # (C, n_u)
+        end = torch.where(action < moved, units.min(0).values, units.max(0).values)   # (B, n_u)
+        w = z @ to_units.T                                                      # (B, K, n_u)
+        shift = torch.where(short[:, None], end[:, None] - w, 0.0)
+        return z + shift @ B.T
 
     def window_losses(self, z: torch.Tensor) -> torch.Tensor:
         """Summed BCE of each candidate's rolled-back trajectory against every observation

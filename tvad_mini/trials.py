@@ -68,9 +68,11 @@ class LatentController:
             raise RuntimeError("call reset(obs, goal_obs) before act()")
         return self.controller.act(self.z, self.z_goal)
 
-    def observe(self, actions, obs) -> None:
-        """Tell the tracker the actions (n, n_u) as the world applied them and what followed (n, *obs_shape)."""
-        self.z = self.tracker.update(actions, obs)
+    def observe(self, actions, obs, executed=None) -> None:
+        """Tell the tracker the actions (n, n_u) as the world applied them, what followed
+        (n, *obs_shape) and, optionally, the moves it carried out (n, n_u; env.executed_actions),
+        which a tracker with `walls` uses."""
+        self.z = self.tracker.update(actions, obs, executed)
 
 
 def starts_and_goals(env, n_trials: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -85,7 +87,8 @@ def starts_and_goals(env, n_trials: int, seed: int = 0) -> tuple[np.ndarray, np.
 def closed_loop(env, model, controller, start_states, goal_states, steps: int = 10, seed: int = 0,
                 tracker: TrackerConfig = TRACKER) -> Trials:
     """Drive every start state towards its goal for `steps` steps, all trials at once, with
-    the model's LatentController (its tracker seeded with `seed`). Nothing ends a trial early."""
+    the model's LatentController (its tracker seeded with `seed`, told the moves the world
+    carried out as well as the actions it applied). Nothing ends a trial early."""
     starts, goals = np.asarray(start_states), np.asarray(goal_states)
     if starts.shape != goals.shape:
         raise ValueError(f"start_states and goal_states must have the same shape, got {starts.shape} and {goals.shape}")
@@ -99,10 +102,11 @@ def closed_loop(env, model, controller, start_states, goal_states, steps: int = 
     latents, candidates, actions = [agent.z], [agent.tracker.candidates], []
     for _ in range(steps):
         u = env.applied_actions(agent.act())
+        executed = env.executed_actions(states[-1], u)
         states.append(env.step(states[-1], u))
         obs.append(env.observe(states[-1]))
         actions.append(u)
-        agent.observe(u, obs[-1])
+        agent.observe(u, obs[-1], executed)
         latents.append(agent.z)
         candidates.append(agent.tracker.candidates)
     trajectory = {

@@ -37,7 +37,9 @@ class Env:
     such goal, (state_dim,): the rod's and cartpole's only one), `class_candidates`
     (the states an observation's class is looked up among) and `draw` (the scene at a state, on
     matplotlib axes). `settings` holds the keyword arguments the world
-    was made with (make_env(name, **settings) makes it again).
+    was made with (make_env(name, **settings) makes it again). Every world inherits
+    `sample_actions`, `applied_actions` (the action box) and `executed_actions` (the move
+    `step` carried out, which the state box may cut short).
     """
 
     name: str
@@ -116,6 +118,14 @@ class Env:
         """The actions `step` carries out: validated and clipped to the action box, (n, action_dim)."""
         actions = as_array(actions, "actions", (None, self.action_dim))
         return np.clip(actions, self.action_low, self.action_high)
+
+    def executed_actions(self, states, actions) -> np.ndarray:
+        """The moves `step` carries out from `states` (n, state_dim), (n, action_dim) ->
+        (n, action_dim) float64: in every world an action is the state's change (the rod's and
+        the cartpole's regrasp, the block's move), so this is step(states, actions) - states, the
+        applied action cut short where the state box stops it. A robot knows how far it moved;
+        where that is less than it asked, it stands at the end of its range."""
+        return self.step(states, actions) - np.asarray(states, dtype=np.float64)
 
     def __repr__(self) -> str:
         return (f"{type(self).__name__}(state_dim={self.state_dim}, action_dim={self.action_dim}, "
