@@ -16,10 +16,9 @@ is one of these commands.
 `--from-pose` starts the codebook at the true pose s, centred, as the latent B s: the chart in
 which a regrasp u (the pose's change) moves the latent by B u, as the rollouts move it. A
 diagnostic (does training keep a chart that carries y?), not a method, since it uses the states.
-`--bounds N` also runs N other fresh starts (seed BOUNDS_SEED) with the model (R = 0.1 I) and
-with the ideal controllers that know the observation (the perfect encoder) and the history (the
-perfect filter), and prints each one's share within 5 mm, in all and by the start's |y| (on
-the collar rod no training imprint shows the collar beyond |y| = 45 mm, with either sensor).
+`--bounds N` also runs N other fresh starts with the model (R = 0.1 I), with and without the
+tracker's `walls`, and with the perfect encoder and filter, and prints each one's share within
+5 mm, in all and by the start's |y| (bench_walls.bounds).
 """
 from __future__ import annotations
 
@@ -38,9 +37,9 @@ from tvad_mini.recipes import recipe, recipe_chart_measure, recipe_env, recipe_p
 from tvad_mini.training import TrainConfig, train
 from tvad_mini.trials import control_trials
 
+from bench_walls import bounds
+
 STARTS = {"n_trials": 50, "seed": 7}      # fresh starts: the protocol's are seed 0
-BOUNDS_SEED = 11
-Y_BANDS_MM = (0, 20, 40, 61)              # bands of the start's |y| for --bounds
 
 
 def main() -> None:
@@ -53,7 +52,7 @@ def main() -> None:
     parser.add_argument("--from-pose", action="store_true", help="start the codebook at the true pose, as B s")
     parser.add_argument("--save", metavar="PATH", help="also save the trained model there (to look at its chart)")
     parser.add_argument("--bounds", type=int, default=0, metavar="N",
-                        help="also N starts with the model and the perfect encoder and filter, by the start's |y|")
+                        help="also N starts with the model (with and without walls) and the perfect encoder and filter, by |y|")
     args = parser.parse_args()
     if args.bounds < 0:
         parser.error(f"--bounds must be a number of starts (0 or more), got {args.bounds}")
@@ -93,21 +92,6 @@ def main() -> None:
     if args.bounds:
         row["bounds"] = bounds(env, model, args.bounds)
     print(json.dumps(row), flush=True)
-
-
-def bounds(env, model, n_trials: int) -> dict:
-    """Shares within 5 mm of n_trials starts (seed BOUNDS_SEED) for the model and the perfect
-    encoder and filter: in all, and per band of the start's |y| (Y_BANDS_MM)."""
-    errors = {"model": rod.lqr_trials(env, model, n_trials=n_trials, seed=BOUNDS_SEED)}
-    for knows, name in (("observation", "perfect encoder"), ("history", "perfect filter")):
-        errors[name] = rod.ideal_trials(env, knows, n_trials=n_trials, seed=BOUNDS_SEED)
-    start_y = np.abs(errors["model"].trajectory["states"][:, 0, 1])
-    out = {name: round(rod.reached(trials), 2) for name, trials in errors.items()}
-    for low, high in zip(Y_BANDS_MM[:-1], Y_BANDS_MM[1:]):
-        band = (start_y >= low) & (start_y < high)
-        out[f"|y| {low}-{high} mm"] = {"starts": int(band.sum()), **{
-            name: round(float(np.mean(trials.errors[band] <= rod.TOLERANCE_MM)), 2) for name, trials in errors.items()}}
-    return out
 
 
 if __name__ == "__main__":
