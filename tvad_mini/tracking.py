@@ -89,7 +89,8 @@ class LatentTracker:
         if not self.observations:
             raise RuntimeError("call reset(obs) before update(action, obs)")
         action, obs = self.model.check_action(action), self.model.check_obs(obs)
-        moved = action if executed is None or not self.config.walls else self.model.check_action(executed, "executed")
+        walled = self.config.walls and executed is not None
+        moved = self.model.check_action(executed, "executed") if walled else action
         if len(action) != len(self.observations[0]) or len(obs) != len(action) or len(moved) != len(action):
             raise ValueError(f"action, obs and executed must have B = {len(self.observations[0])} rows, "
                              f"got {len(action)}, {len(obs)} and {len(moved)}")
@@ -107,7 +108,7 @@ class LatentTracker:
             z = self.model.dynamics(self.candidates, moved[:, None])
             noise = torch.randn(z.shape[1:], generator=self.gen)      # (K, n_z), the same for every row:
             z = z + self.config.process_noise * std * noise          # a row's track is its own alone
-            if moved is not action:
+            if walled:
                 z = self.at_walls(z, action, moved)
         self.candidates = refine(decoder, z, obs, self.config.update_steps, self.config.update_lr, self.config.update_tol)
         with torch.no_grad():
