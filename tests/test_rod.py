@@ -223,3 +223,18 @@ def test_first_step_beliefs_place_latents_by_the_models_chart(collar):
     assert beliefs["both_sides"].tolist() == [True, False, False]
     assert beliefs["knows_y"].tolist() == [True, False, True]
     assert beliefs["towards"].tolist() == [True, False, False]
+
+
+def test_protocol_starts_are_no_data_start():
+    """Table 2's and the bounds' starts (TABLE2's seed) are none of any rod recipe's training or
+    test trajectories' first states, so the trials start where the training never was."""
+    from tvad_mini.protocols.rod import BOUND_TRIALS, TABLE2
+    from tvad_mini.recipes import RECIPES, recipe_env
+    for name, spec in RECIPES.items():
+        if spec["world"]["name"] != "rod":
+            continue
+        env, data = recipe_env(name), spec["data"]
+        starts = tv.starts_and_goals(env, BOUND_TRIALS["n_trials"], TABLE2["seed"])[0]
+        for part in ("train", "test"):
+            first = tv.collect(env, data[part]["n_traj"], 1, data[part]["seed"], policy=data["policy"]).states[:, 0]
+            assert not (np.abs(starts[:, None] - first[None]).max(-1) < 1e-9).any(), (name, part)

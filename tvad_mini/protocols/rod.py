@@ -33,7 +33,10 @@ def check_world(env, name: str = "env") -> None:
                          f"got the {getattr(env, 'name', type(env).__name__)} world")
 
 
-TABLE2 = {"n_trials": 50, "steps": 20, "r": 0.1, "seed": 0}
+# The trials' seed must be one no data part uses: collect draws a part's first states from
+# default_rng(its seed) as starts_and_goals draws the starts, so seed 0 gave the first training
+# trajectories' starts (ROD_DATA: train 0, test 1), each with its own codebook entry.
+TABLE2 = {"n_trials": 50, "steps": 20, "r": 0.1, "seed": 2}
 TABLE2_QUICK = {**TABLE2, "n_trials": 10}      # `reproduce rod --quick`: a smoke run, not the protocol
 COORDINATES, ACTIONS = ("x", "y", "theta"), ("u_x", "u_y", "u_theta")   # the pose's and the action's dimensions
 TOLERANCE_MM = 5.0                  # a trial that ends within this of the goal reached it
