@@ -68,7 +68,7 @@ def main() -> None:
     rod.check_world(env, "recipe's world")
     model = load_model(args.load) if args.load else pretrained(args.recipe, args.kind, args.seed)
     start = time.perf_counter()
-    row = {"recipe": args.recipe, "model": args.load or f"{args.kind}, seed {args.seed}", "starts_seed": args.starts_seed,
+    row = {"recipe": args.recipe, "evaluated": args.load or f"{args.kind}, seed {args.seed}", "starts_seed": args.starts_seed,
            **bounds(env, model, args.starts, args.starts_seed)}
     row["seconds"] = round(time.perf_counter() - start)
     print(json.dumps(row), flush=True)

@@ -1,4 +1,6 @@
 """Training: history, determinism, option errors, NaN detection, rollouts, recipes."""
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 import torch
@@ -6,7 +8,7 @@ import torch
 import tvad_mini as tv
 from tvad_mini.models import make_model
 from tvad_mini.models.codebook import RolloutCodebook
-from tvad_mini.models.start_search import align_starts, place_starts, search_starts
+from tvad_mini.models.start_search import align_starts, place_starts, search_starts, tangent_agreement
 from tvad_mini.recipes import cache_path, recipe, recipe_data
 from tvad_mini.training import train
 
@@ -122,6 +124,69 @@ def test_alignment_brings_twin_trajectories_together(env, data):
     assert float((placed[:n] - placed[n:]).norm(dim=1).mean()) < 0.01 * float((before[:n] - before[n:]).norm(dim=1).mean())
     with pytest.raises(ValueError, match="align_starts needs start_search_rounds >= 1"):
         train(make_model("ad", env, hidden=16), data, progress=False, steps=1, rollout_codebook=True, align_starts=True)
+
+
+def twins_apart(env, data, noise: float = 0.0):
+    """An AD model trained on every trajectory of `data` twice, and a rollout codebook of it whose
+    twins' starts lie 3 latent units apart at random (and their actions `noise` apart, in action
+    units): (model, codebook, n, starts before)."""
+    twice = tv.data.Trajectories(*(np.concatenate([a, a]) for a in (data.states, data.obs, data.actions)))
+    model = make_model("ad", env, hidden=16)
+    train(model, twice, seed=3, progress=False, steps=30, batch_size=16, rollout_codebook=True)
+    actions, n = torch.as_tensor(twice.actions, dtype=torch.float32), data.n_traj
+    if noise:                  # the twins' actions a little off, as no two real trajectories match exactly
+        actions[n:] += noise * torch.randn(actions[n:].shape, generator=torch.Generator().manual_seed(1))
+    codebook = RolloutCodebook(model.codebook, actions, model.dynamics)
+    with torch.no_grad():
+        codebook.start[n:] = codebook.start[:n] + 3 * torch.randn(n, codebook.start.shape[1],
+                                                                   generator=torch.Generator().manual_seed(0))
+    return model, codebook, n, codebook.start.detach().clone()
+
+
+def test_robust_placement_outvotes_contradicted_matches_and_each_match_counts_where_it_is_used(env, data):
+    model, codebook, n, before = twins_apart(env, data, noise=0.05)
+    entries = torch.arange(n * (data.horizon + 1))
+    wrong = torch.arange(4)                       # trajectory 0 at t = 0-3 with its twin at t + 3, where it is elsewhere
+    i, j = torch.cat([entries, wrong]), torch.cat([entries + len(entries), wrong + len(entries) + 3])
+
+    def gap_after(**options):
+        placed = RolloutCodebook(model.codebook, codebook.actions, model.dynamics)
+        with torch.no_grad():
+            placed.start.copy_(before)
+        place_starts(model, placed, i, j, **options)
+        start = placed.start.detach()
+        return float((start[0] - start[n]).norm()), start
+
+    least_squares, _ = gap_after()
+    robust, _ = gap_after(robust_rounds=5)
+    assert robust < 0.5 * least_squares                                   # the wrong matches lose most of their pull
+    firsts = torch.arange(n) * (data.horizon + 1)                          # the starts themselves: A^0 = I
+    i, j = firsts, firsts + len(entries)
+    use = torch.zeros(n, 2, dtype=torch.bool)
+    use[:, 0] = True                                                      # every match counts along u_0 only
+    _, start = gap_after(use=use)
+    moved = (start - before) @ torch.linalg.pinv(model.B.detach()).T     # in action coordinates (B^+ z)
+    assert moved[:, 0].abs().max() > 0.5 and moved[:, 1].abs().max() < 1e-3 * moved[:, 0].abs().max()
+
+
+def test_tangent_agreement_keeps_matches_whose_imprints_see_and_answer_a_move_alike():
+    # imprint (z_1 * side(z_0), z_0): u_1 moves it one way where z_0 > 1, the other where z_0 < -1, not at all between
+    side = lambda z0: (z0 > 1).float() - (z0 < -1).float()
+    model = SimpleNamespace(B=torch.eye(2), decode=lambda z: torch.stack([z[:, 1] * side(z[:, 0]), z[:, 0]], 1))
+    latents = torch.tensor([[3.0, 0.0], [3.0, 1.0], [-3.0, 0.0], [0.0, 0.0]])
+    codebook = SimpleNamespace(mean=latents, actions=0.2 * torch.randn(4, 5, 2, generator=torch.Generator().manual_seed(0)))
+    i, j = torch.tensor([0, 0, 0]), torch.tensor([1, 2, 3])               # same side, other side, blind
+    agree = tangent_agreement(model, codebook, i, j)
+    assert agree[:, 1].tolist() == [True, False, False] and agree[:, 0].all()
+
+
+def test_tangent_align_comes_between_two_runs_of_the_steps_and_needs_the_rollout_codebook(env, data):
+    model = make_model("ad", env, hidden=16)
+    history = train(model, data, seed=1, progress=False, steps=4, batch_size=16, rollout_codebook=True,
+                    start_search_rounds=1, start_search_steps=3, tangent_align=True)
+    assert len(history["loss"]) == 3 + 2 * 4 and type(model.codebook) is tv.models.codebook.Codebook
+    with pytest.raises(ValueError, match="tangent_align needs rollout_codebook=True"):
+        train(make_model("ad", env, hidden=16), data, progress=False, steps=1, tangent_align=True)
 
 
 def test_start_search_rounds_come_before_the_steps_and_need_the_rollout_codebook(env, data):

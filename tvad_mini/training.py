@@ -7,7 +7,8 @@ learning rate in its own optimiser parameter group. With `rollout_codebook` only
 trajectory's first entry is free and the others are rolled out from it by the model's (A, B)
 (models.codebook.RolloutCodebook), so the chart moves with every action; `start_search_rounds`
 then first runs that many rounds of `start_search_steps` steps, each followed by a search over
-the starts for a placement the trajectories share (models.start_search).
+the starts for a placement the trajectories share (models.start_search); `tangent_align` follows
+the steps with one tangent-checked alignment of the starts and then runs the steps again.
 """
 from __future__ import annotations
 
@@ -22,7 +23,7 @@ from .data import Trajectories
 from .models.codebook import RolloutCodebook
 from .models.latent_models import LatentModel
 from .models.loss import TERMS, loss_terms
-from .models.start_search import align_starts, search_starts
+from .models.start_search import align_starts, search_starts, tangent_align
 from .settings import Settings, count, flag, positive, real
 
 
@@ -46,6 +47,7 @@ class TrainConfig(Settings):
     start_search_rounds: int = count(0, minimum=0)    # with rollout_codebook: rounds of steps + start search
     start_search_steps: int = count(500)              # steps of each such round (constant lr), before `steps`
     align_starts: bool = flag(False)                  # each round ends aligning the starts by distinctive matches
+    tangent_align: bool = flag(False)                 # after the steps: a tangent-checked alignment, then the steps again
 
 
 def check_data(model: LatentModel, data: Trajectories, rollout_steps: int) -> None:
@@ -92,7 +94,8 @@ def train(model: LatentModel, data: Trajectories, seed: int = 0, progress: bool 
     config: a TrainConfig (default TrainConfig()), with `overrides` (its field names)
     replacing some fields. The same model, data and seed give identical weights.
     Returns the history {"loss", "rec", "pred", "cons", "reg" (and "inv" where w_inv > 0): list
-    of floats, one per step, start_search_rounds * start_search_steps + steps in all}, also kept
+    of floats, one per step, start_search_rounds * start_search_steps + steps (twice the steps with
+    tangent_align) in all}, also kept
     as `model.history` (saved with the model).
     """
     cfg = (config or TrainConfig()).replace(**overrides)
@@ -104,6 +107,8 @@ def train(model: LatentModel, data: Trajectories, seed: int = 0, progress: bool 
         raise ValueError("start_search_rounds needs rollout_codebook=True: the search moves each trajectory's start")
     if cfg.align_starts and not cfg.start_search_rounds:
         raise ValueError("align_starts needs start_search_rounds >= 1: the alignment ends each round of the start search")
+    if cfg.tangent_align and not cfg.rollout_codebook:
+        raise ValueError("tangent_align needs rollout_codebook=True: the alignment moves each trajectory's start")
     obs = torch.as_tensor(data.obs, dtype=torch.float32)                     # (N, T+1, *obs_shape)
     actions = torch.as_tensor(data.actions, dtype=torch.float32)             # (N, T, n_u)
     terms_used = (*TERMS, "inv") if cfg.w_inv > 0 else TERMS
@@ -121,6 +126,9 @@ def train(model: LatentModel, data: Trajectories, seed: int = 0, progress: bool 
                 if cfg.align_starts:       # after the search: a search right after it reverts it (issue 32's notes)
                     align_starts(model, model.codebook)
             fit(model, data, obs, actions, cfg, progress, history)
+            if cfg.tangent_align:          # the decoder's tangents, once it has learned; no search after it
+                tangent_align(model, model.codebook)
+                fit(model, data, obs, actions, cfg, progress, history)
         finally:
             if cfg.rollout_codebook:
                 model.codebook = model.codebook.entries()
