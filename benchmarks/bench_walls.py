@@ -52,12 +52,26 @@ def bounds(env, model, n_trials: int, seed: int = STARTS_SEED) -> dict:
     return out
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+def model_arguments(description: str) -> argparse.ArgumentParser:
+    """A parser with the arguments that choose a decoder-only rod model: recipe, --kind, --seed
+    and --load (chosen_model)."""
+    parser = argparse.ArgumentParser(description=description)
     parser.add_argument("recipe", help="a rod recipe, e.g. rod_collar_bubbles")
     parser.add_argument("--kind", default="vad", choices=("ad", "vad"))
     parser.add_argument("--seed", type=int, default=0, help="training seed of the recipe's model")
     parser.add_argument("--load", metavar="PATH", help="a saved model to evaluate instead")
+    return parser
+
+
+def chosen_model(args):
+    """The model that model_arguments' parsed `args` name, and its name in the printed rows."""
+    if args.load:
+        return load_model(args.load), args.load
+    return pretrained(args.recipe, args.kind, args.seed), f"{args.kind}, seed {args.seed}"
+
+
+def main() -> None:
+    parser = model_arguments(__doc__.split("\n\n")[0])
     parser.add_argument("--starts", type=int, default=100, metavar="N")
     parser.add_argument("--starts-seed", type=int, default=STARTS_SEED, help="the protocol's starts are seed 0")
     args = parser.parse_args()
@@ -66,9 +80,9 @@ def main() -> None:
     torch.set_num_threads(1)
     env = recipe_env(args.recipe)
     rod.check_world(env, "recipe's world")
-    model = load_model(args.load) if args.load else pretrained(args.recipe, args.kind, args.seed)
+    model, evaluated = chosen_model(args)
     start = time.perf_counter()
-    row = {"recipe": args.recipe, "evaluated": args.load or f"{args.kind}, seed {args.seed}", "starts_seed": args.starts_seed,
+    row = {"recipe": args.recipe, "evaluated": evaluated, "starts_seed": args.starts_seed,
            **bounds(env, model, args.starts, args.starts_seed)}
     row["seconds"] = round(time.perf_counter() - start)
     print(json.dumps(row), flush=True)
