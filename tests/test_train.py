@@ -180,11 +180,16 @@ def test_tangent_agreement_keeps_matches_whose_imprints_see_and_answer_a_move_al
     assert agree[:, 1].tolist() == [True, False, False] and agree[:, 0].all()
 
 
-def test_tangent_align_comes_between_two_runs_of_the_steps_and_needs_the_rollout_codebook(env, data):
+def test_tangent_align_comes_between_two_runs_of_the_steps_and_needs_the_rollout_codebook(env, data, monkeypatch):
+    aligned = []                                                          # the codebook each alignment was given
+    monkeypatch.setattr(tv.training, "tangent_align", lambda model, codebook: aligned.append(type(codebook)))
     model = make_model("ad", env, hidden=16)
     history = train(model, data, seed=1, progress=False, steps=4, batch_size=16, rollout_codebook=True,
                     start_search_rounds=1, start_search_steps=3, tangent_align=True)
-    assert len(history["loss"]) == 3 + 2 * 4 and type(model.codebook) is tv.models.codebook.Codebook
+    assert aligned == [RolloutCodebook] and len(history["loss"]) == 3 + 2 * 4
+    assert type(model.codebook) is tv.models.codebook.Codebook
+    train(make_model("ad", env, hidden=16), data, progress=False, steps=2, rollout_codebook=True)
+    assert aligned == [RolloutCodebook]                                   # not without the option
     with pytest.raises(ValueError, match="tangent_align needs rollout_codebook=True"):
         train(make_model("ad", env, hidden=16), data, progress=False, steps=1, tangent_align=True)
 
