@@ -94,9 +94,8 @@ def train(model: LatentModel, data: Trajectories, seed: int = 0, progress: bool 
     config: a TrainConfig (default TrainConfig()), with `overrides` (its field names)
     replacing some fields. The same model, data and seed give identical weights.
     Returns the history {"loss", "rec", "pred", "cons", "reg" (and "inv" where w_inv > 0): list
-    of floats, one per step, start_search_rounds * start_search_steps + steps (twice the steps with
-    tangent_align) in all}, also kept
-    as `model.history` (saved with the model).
+    of floats, one per step, start_search_rounds * start_search_steps + steps in all, with twice
+    the steps under tangent_align}, also kept as `model.history` (saved with the model).
     """
     cfg = (config or TrainConfig()).replace(**overrides)
     check_data(model, data, cfg.rollout_steps)

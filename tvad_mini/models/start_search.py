@@ -137,7 +137,7 @@ def place_starts(model, codebook: RolloutCodebook, i: torch.Tensor, j: torch.Ten
     weight = torch.ones(len(i), B.shape[1], dtype=torch.float64) if use is None else use.double()
     hold = along.T @ along + unmoved if by_action else torch.eye(nz, dtype=torch.float64)
     old, scale = starts.double(), None
-    for _ in range(robust_rounds + 1):
+    for solved in range(robust_rounds + 1):
         W = along.T @ (weight[:, :, None] * along) + unmoved if by_action else hold.expand(len(i), nz, nz)
         H = torch.zeros(n, n, nz, nz, dtype=torch.float64)
         for a, Pa, sa in ((traj[i], Pi, 1.0), (traj[j], Pj, -1.0)):
@@ -148,6 +148,8 @@ def place_starts(model, codebook: RolloutCodebook, i: torch.Tensor, j: torch.Ten
         g.index_add_(0, traj[j], -(Pj.transpose(1, 2) @ W @ goal[..., None]).squeeze(-1))
         H = H.permute(0, 2, 1, 3).reshape(n * nz, n * nz) + ALIGN_PRIOR * torch.block_diag(*[hold] * n)
         placed = torch.linalg.solve(H, (g + ALIGN_PRIOR * old @ hold.T).reshape(-1)).reshape(n, nz)
+        if solved == robust_rounds:          # the last solve: no weights to set
+            break
         residual = ((Pi @ placed[traj[i], :, None] - Pj @ placed[traj[j], :, None]).squeeze(-1) - goal) @ along.T
         if scale is None:          # fixed by the first solve: later ones fit the kept matches ever closer
             scale = CAUCHY * torch.stack([r[u].abs().median() if u.any() else r.new_ones(())
