@@ -21,7 +21,7 @@ def figures(results, out):
 
 
 TOY = Task(measure, lambda results: f"| ours | paper |\n|---|---|\n| {results['value']:.2f} | 0.30 |", "A toy table",
-           figures)
+           figures, recipes=("rod_bubbles",))
 
 
 def test_a_page_holds_the_command_the_machine_the_tables_the_figures_and_a_stamp(tmp_path):
@@ -39,7 +39,7 @@ def test_a_changed_recipe_or_protocol_makes_the_page_stale_with_the_command_to_r
     changed = {**recipes.RECIPES["rod_bubbles"], "data": {**recipes.RECIPES["rod_bubbles"]["data"], "policy": "uniform"}}
     monkeypatch.setitem(recipes.RECIPES, "rod_bubbles", changed)
     stale = results_pages.stale_pages({"toy": TOY}, tmp_path)
-    assert "toy.md is older than its protocol or the recipes" in stale["toy"]
+    assert "toy.md is older than its protocol or its recipes" in stale["toy"]
     assert "`python -m tvad_mini reproduce toy --jobs 2 --docs" in stale["toy"]
     monkeypatch.undo()
     assert results_pages.stale_pages({"toy": TOY}, tmp_path) == {}
@@ -48,12 +48,19 @@ def test_a_changed_recipe_or_protocol_makes_the_page_stale_with_the_command_to_r
     assert "missing" in results_pages.stale_pages({"other": TOY}, tmp_path)["other"]
 
 
-def test_a_recipe_that_only_a_lesson_loads_leaves_the_pages_current(tmp_path, monkeypatch):
+def test_only_the_recipes_a_task_measures_make_its_page_stale(tmp_path, monkeypatch):
     results_pages.write_page("toy", TOY, measure(), tmp_path)
-    monkeypatch.setitem(recipes.RECIPES, "lesson_only", {**recipes.RECIPES["rod_bubbles"], "tables": False})
-    assert results_pages.stale_pages({"toy": TOY}, tmp_path) == {}
+    other = {**recipes.RECIPES["rod_gelslim"], "data": {**recipes.RECIPES["rod_gelslim"]["data"], "policy": "uniform"}}
+    monkeypatch.setitem(recipes.RECIPES, "rod_gelslim", other)
     monkeypatch.setitem(recipes.RECIPES, "lesson_only", {**recipes.RECIPES["rod_bubbles"]})
-    assert "older than its protocol or the recipes" in results_pages.stale_pages({"toy": TOY}, tmp_path)["toy"]
+    assert results_pages.stale_pages({"toy": TOY}, tmp_path) == {}
+    monkeypatch.setitem(recipes.RECIPES, "rod_bubbles", other)
+    assert "older than its protocol or its recipes" in results_pages.stale_pages({"toy": TOY}, tmp_path)["toy"]
+
+
+def test_a_task_naming_no_recipe_is_refused():
+    with pytest.raises(ValueError, match=r"task.recipes names no recipe: \['rod_nowhere'\]"):
+        results_pages.stamp(Task(measure, str, "A toy", recipes=("rod_bubbles", "rod_nowhere")))
 
 
 def test_a_task_stamp_covers_the_protocols_it_takes_from():

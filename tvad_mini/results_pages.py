@@ -3,9 +3,10 @@ task's own results, never by hand.
 
 A page holds the command and the machine it ran on, the task's tables (the paper's numbers
 beside ours, the intervals, which differences are clear) and its figures, and in its first
-line a stamp: a hash of the task's protocol modules and of every recipe. `stale_pages` says
-which pages are missing or older than their protocol or the recipes, with the command that
-writes each again.
+line a stamp: a hash of the task's protocol modules and of the recipes it measures
+(Task.recipes), so that changing one recipe makes stale only the pages that measure it.
+`stale_pages` says which pages are missing or older than their protocol or their recipes, with
+the command that writes each again.
 """
 from __future__ import annotations
 
@@ -39,10 +40,12 @@ def protocol_modules(task: Task) -> list:
 
 
 def stamp(task: Task) -> str:
-    """SHA-256 (16 hex digits) of the task's protocol modules' sources and every recipe that the
-    tables measure (all but those marked `"tables": False`, which only a lesson loads): what its
-    numbers depend on beyond the library's shared code."""
-    measured = {name: recipe for name, recipe in RECIPES.items() if recipe.get("tables", True)}
+    """SHA-256 (16 hex digits) of the task's protocol modules' sources and of the recipes it
+    measures (Task.recipes): what its numbers depend on beyond the library's shared code."""
+    unknown = sorted(set(task.recipes) - set(RECIPES))
+    if unknown:
+        raise ValueError(f"task.recipes names no recipe: {unknown}; expected names from {sorted(RECIPES)}")
+    measured = {name: RECIPES[name] for name in task.recipes}
     digest = hashlib.sha256(json.dumps(measured, sort_keys=True).encode())
     for module in protocol_modules(task):
         digest.update(inspect.getsource(module).encode())
@@ -108,5 +111,5 @@ def stale_pages(tasks: dict, folder=FOLDER) -> dict[str, str]:
         if not path.exists():
             stale[name] = f"{shown} is missing: {fix} writes it"
         elif page_stamp(path) != stamp(task):
-            stale[name] = f"{shown} is older than its protocol or the recipes: {fix} writes it again"
+            stale[name] = f"{shown} is older than its protocol or its recipes: {fix} writes it again"
     return stale

@@ -13,10 +13,13 @@ class Task:
     measure(quick, progress, jobs) -> results (a dict with "seconds"; its values tvad_mini.results
     can write as JSON, keys starting with "_" kept out); tables(results) -> Markdown;
     figures(results, out folder) -> the PNG paths written, or None for a task without figures;
-    parallel: whether measure takes jobs > 1; about: one line for the command line's help."""
+    parallel: whether measure takes jobs > 1; about: one line for the command line's help;
+    recipes: the names of the recipes (tvad_mini.envs.RECIPES) whose data and models its numbers
+    come from, which its results page's stamp covers."""
 
     measure: Callable
     tables: Callable
     about: str
     figures: Callable | None = None
     parallel: bool = True
+    recipes: tuple[str, ...] = ()

@@ -272,4 +272,5 @@ def cartpole_table(results: dict) -> str:
     return "\n".join(lines)
 
 
-TASKS = {"cartpole": Task(table3, table3_tables, "Table 3, the tactile cartpole with both sensors")}
+TASKS = {"cartpole": Task(table3, table3_tables, "Table 3, the tactile cartpole with both sensors",
+                          recipes=tuple(f"rod_{sensor}" for sensor in SENSORS))}

@@ -245,6 +245,7 @@ def latent_figures(results: dict, out: Path) -> list[Path]:
     return [path]
 
 
-TASKS = {"moving-block": Task(table1, table1_tables, "Table 1 with LQR and MPC rows", table1_figures),
+TASKS = {"moving-block": Task(table1, table1_tables, "Table 1 with LQR and MPC rows", table1_figures,
+                               recipes=("moving_block", "moving_block_full")),
          "latent-analysis": Task(latent_analysis, latent_tables, "Fig. B.4, Tables 4 and 5", latent_figures,
-                                 parallel=False)}
+                                 parallel=False, recipes=("moving_block",))}
