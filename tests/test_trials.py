@@ -96,3 +96,22 @@ def test_closed_loop_tells_a_walls_tracker_the_moves_carried_out(env, models):
         np.testing.assert_array_equal(trials.trajectory["states"][:, -1], starts)
         units = trials.trajectory["candidates"][:, -1] @ to_units.T          # (2, 8, 2)
         assert np.allclose(units, low, atol=1e-4) == walls
+
+
+def test_goal_steps_search_the_goal_latent_that_long_without_an_early_stop(env, models, monkeypatch):
+    """With goal_steps the goal's tracker runs exactly that many search steps (tol 0); the
+    trials' tracker keeps the start search's settings."""
+    searched = []
+    real = tv.tracking.LatentTracker.reset
+
+    def reset(self, obs):
+        searched.append((self.config.start_steps, self.config.start_tol))
+        return real(self, obs)
+    monkeypatch.setattr(tv.tracking.LatentTracker, "reset", reset)
+    starts, goals = control_trials(env, 3, 0)
+    tracker = tv.TrackerConfig(n_candidates=4, start_steps=3, start_tol=0.01, goal_steps=7)
+    trials = tv.closed_loop(env, models["vad"], tv.LQR(models["vad"]), starts, goals, steps=1, seed=0, tracker=tracker)
+    assert searched == [(7, 0.0), (3, 0.01)] and trials.trajectory["goal_latents"].shape[0] == 3
+    assert tv.TrackerConfig().for_goal() == tv.TrackerConfig()
+    with pytest.raises(ValueError, match="goal_steps"):
+        tv.TrackerConfig(goal_steps=-1)

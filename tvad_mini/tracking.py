@@ -35,10 +35,17 @@ class TrackerConfig(Settings):
     update_tol: float = real(0.01, minimum=0.0)    # an update stops once converged (BCE; 0: never)
     window: int | None = count(None, optional=True)   # score on the latest `window` observations only
     walls: bool = flag(False)                      # a move the world cut short puts the candidates at its range end
+    goal_steps: int | None = count(None, optional=True)   # the goal's search: all these steps (None: as the start's)
 
     def start_search(self) -> SearchConfig:
         """The inference search that starts the candidates."""
         return SearchConfig(n_candidates=self.n_candidates, seed=self.seed, steps=self.start_steps, tol=self.start_tol)
+
+    def for_goal(self) -> "TrackerConfig":
+        """The config that infers the goal's latent: with goal_steps, its starting search runs
+        that many steps and never stops early (a chart that holds the goal's region more than
+        once has local optima there, and every trial steers to the one found)."""
+        return self if self.goal_steps is None else self.replace(start_steps=self.goal_steps, start_tol=0.0)
 
 
 TRACKER = TrackerConfig()

@@ -47,8 +47,8 @@ class LatentController:
     once: the goal latent is inferred from the goal observation, the current latent comes
     from a LatentTracker (inference search with candidates for AD/VAD, the encoder for
     AE/E2C) told every action as the world applied it, and `controller` (tv.LQR or tv.MPC of
-    the model) maps the two to actions. The goal's tracker is seeded with `tracker.seed`, the
-    trials' with one more."""
+    the model) maps the two to actions. The goal's tracker (`tracker.for_goal()`) is seeded
+    with `tracker.seed`, the trials' with one more."""
 
     def __init__(self, model, controller, tracker: TrackerConfig = TRACKER):
         self.model, self.controller, self.config = model, controller, tracker
@@ -57,7 +57,7 @@ class LatentController:
 
     def reset(self, obs, goal_obs) -> None:
         """Start n trials: observations (n, *obs_shape) and goal observations (n or 1, *obs_shape)."""
-        self.z_goal = LatentTracker(self.model, self.config).reset(goal_obs)
+        self.z_goal = LatentTracker(self.model, self.config.for_goal()).reset(goal_obs)
         self.z = self.tracker.reset(obs)
         if len(self.z_goal) == 1:
             self.z_goal = self.z_goal.repeat(len(self.z), 1)
@@ -118,12 +118,14 @@ def closed_loop(env, model, controller, start_states, goal_states, steps: int = 
     return Trials(states[-1], env.pose_error(states[-1], goals), np.full(n, steps), [None] * n, steps, trajectory)
 
 
-def control_trials(env, model, controller, n_trials: int, steps: int, seed: int = 0, starts=None) -> Trials:
+def control_trials(env, model, controller, n_trials: int, steps: int, seed: int = 0, starts=None,
+                   tracker: TrackerConfig = TRACKER) -> Trials:
     """A world's control protocol: closed_loop from starts_and_goals(env, n_trials, seed), or
-    from the given `starts` (m, state_dim) to the world's goals, for `steps` steps."""
+    from the given `starts` (m, state_dim) to the world's goals, for `steps` steps, the model's
+    latents tracked by `tracker`."""
     if starts is None:
         starts, goals = starts_and_goals(env, n_trials, seed)
     else:
         starts = env.check_states(starts, "starts")
         goals = env.goal_states(len(starts), np.random.default_rng(seed))
-    return closed_loop(env, model, controller, starts, goals, steps, seed=seed)
+    return closed_loop(env, model, controller, starts, goals, steps, seed, tracker)

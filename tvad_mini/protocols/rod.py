@@ -23,6 +23,7 @@ from ..results import by_method, contrasts
 from ..settings import check_count
 from ..tables import CHART_NOTE, NAMES, chart_table, differences_table, error_table, sci, seeds_note, spread
 from ..tasks import Task
+from ..tracking import TRACKER, TrackerConfig
 from ..trials import Trials, control_trials
 
 
@@ -43,10 +44,11 @@ TOLERANCE_MM = 5.0                  # a trial that ends within this of the goal 
 
 
 def lqr_trials(env, model, n_trials: int = TABLE2["n_trials"], steps: int = TABLE2["steps"], r: float = TABLE2["r"],
-               seed: int = TABLE2["seed"], starts=None) -> Trials:
+               seed: int = TABLE2["seed"], starts=None, tracker: TrackerConfig = TRACKER) -> Trials:
     """Table 2's trials of `model` on the rod world `env` (any sensor and rod, the model
-    trained for that sensor): from random starts, or the given `starts` (m, 3)."""
-    return control_trials(env, model, LQR(model, r=r), n_trials, steps, seed, starts)
+    trained for that sensor): from random starts, or the given `starts` (m, 3), the latents
+    tracked by `tracker`."""
+    return control_trials(env, model, LQR(model, r=r), n_trials, steps, seed, starts, tracker)
 
 
 def imprint_errors(env, trials: Trials) -> np.ndarray:
@@ -250,4 +252,5 @@ def table2_tables(results: dict) -> str:
     return "\n\n".join(parts)
 
 
-TASKS = {"rod": Task(table2, table2_tables, "Tables 2 and 6, rod grasping with both sensors")}
+TASKS = {"rod": Task(table2, table2_tables, "Tables 2 and 6, rod grasping with both sensors",
+                    recipes=tuple(f"rod_{sensor}" for sensor in SENSORS))}
