@@ -146,3 +146,20 @@ def test_a_stale_shipped_model_falls_back_to_local_training_with_a_warning(insta
         warnings.simplefilter("error")
         with pytest.raises(ValueError, match="no shipped model of recipe 'moving_block'"):
             pretrained("moving_block", "ae", source="shipped")
+
+
+def test_building_the_stale_only_trains_and_writes_the_files_the_check_fails(instant_training, monkeypatch, tmp_path):
+    folder = tmp_path / "weights"
+    folder.mkdir()
+    for path in shipped.FOLDER.glob("moving_block-*"):
+        (folder / path.name).write_bytes(path.read_bytes())
+    changed = {**recipes.RECIPES["moving_block"]}
+    changed["models"] = {**changed["models"], "ae": {**changed["models"]["ae"], "train": {
+        **changed["models"]["ae"]["train"], "steps": 7}}}
+    monkeypatch.setattr(recipes, "RECIPES", {"moving_block": changed})
+    before = {path.name: path.read_bytes() for path in folder.iterdir()}
+    written = recipes.build_shipped(jobs=1, progress=False, folder=folder, stale_only=True)
+    assert written == [folder / "moving_block-ae.pt"] and instant_training == [("moving_block", "ae", 0)]
+    assert {path.name: path.read_bytes() for path in folder.iterdir() if path.name != "moving_block-ae.pt"} == \
+        {name: data for name, data in before.items() if name != "moving_block-ae.pt"}
+    assert all(problem is None for problem, _ in check_shipped(folder).values())

@@ -95,7 +95,7 @@ def models(args) -> int:
     from . import recipes
     start = time.perf_counter()
     if args.action == "build":
-        paths = recipes.build_shipped(args.jobs, progress=not args.no_progress)
+        paths = recipes.build_shipped(args.jobs, progress=not args.no_progress, stale_only=args.stale)
         for path in paths:
             print(f"wrote {path} ({path.stat().st_size / 1e6:.2f} MB)")
         print(f"{len(paths)} shipped files (models and shown arrays), {sum(p.stat().st_size for p in paths) / 1e6:.1f} MB, "
@@ -142,6 +142,8 @@ def build_parser(argv=None) -> argparse.ArgumentParser:
                           "TVAD_CACHE=$(mktemp -d) trains all from scratch) and write tvad_mini/weights/; "
                           "check: every shipped file is current, undamaged and loads")
     mod.add_argument("--jobs", type=int, default=None, help="build: models trained at once (default: every core)")
+    mod.add_argument("--stale", action="store_true",
+                     help="build: only the files that `models check` finds missing or not current")
     mod.add_argument("--no-progress", action="store_true", help="no progress bar")
     mod.set_defaults(run=models, validate=check_models)
     rep = commands.add_parser("reproduce", help="measure the paper's tables on our simulations")

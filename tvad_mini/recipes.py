@@ -348,12 +348,16 @@ def shipped_models() -> list[tuple[str, str]]:
     return [(name, kind) for name in RECIPES for kind in RECIPES[name]["models"]]
 
 
-def build_shipped(jobs: int | None = None, progress: bool = True, folder: Path | None = None) -> list[Path]:
+def build_shipped(jobs: int | None = None, progress: bool = True, folder: Path | None = None,
+                  stale_only: bool = False) -> list[Path]:
     """Train every shipped model by its recipe (source "train": from the local cache where it
     holds the recipe's model, which is the same model, else trained, `jobs` at a time), write
     them and every recipe's training_shown array to `folder`, and remove the files of recipes
-    that are gone; returns the files written."""
-    todo = shipped_models()
+    that are gone; returns the files written. With `stale_only`, only the files that
+    check_shipped finds missing or not current are trained and written; the others stay."""
+    report = check_shipped(folder) if stale_only else {}
+    wanted = lambda path: not stale_only or report[path.name][0] is not None
+    todo = [(name, kind) for name, kind in shipped_models() if wanted(shipped.shipped_path(name, kind, folder))]
     shipped.shipped_folder(folder).mkdir(parents=True, exist_ok=True)
     train_missing([(name, kind, shipped.SEED) for name, kind in todo], jobs, progress, source="train")
     written = []
@@ -361,13 +365,15 @@ def build_shipped(jobs: int | None = None, progress: bool = True, folder: Path |
         path = shipped.shipped_path(name, kind, folder)
         shipped.write_shipped(pretrained(name, kind, shipped.SEED, source="train"), shipped_spec(name, kind), path)
         written.append(path)
-    for name in RECIPES:
-        path = shipped.shipped_folder(folder) / shown_file(name)
-        with atomic_write(path) as file:
-            np.save(file, training_shown(name), allow_pickle=False)
-        written.append(path)
+    shown_paths = [shipped.shipped_folder(folder) / shown_file(name) for name in RECIPES]
+    for name, path in zip(RECIPES, shown_paths):
+        if wanted(path):
+            with atomic_write(path) as file:
+                np.save(file, training_shown(name), allow_pickle=False)
+            written.append(path)
+    kept = {shipped.shipped_path(name, kind, folder) for name, kind in shipped_models()} | set(shown_paths)
     for stale in set(shipped.shipped_folder(folder).glob("*.pt")) | set(shipped.shipped_folder(folder).glob("*.npy")):
-        if stale not in written:
+        if stale not in kept:
             stale.unlink()
     return written
 
