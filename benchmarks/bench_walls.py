@@ -1,7 +1,8 @@
 """Blind starts on the rod: does a tracker that knows where the world stopped a move
 (TrackerConfig.walls) find the side of the collar that the imprint hides? For one model of a rod
 recipe, N fresh starts (not the protocol's), latent LQR (R = 0.1 I) for the protocol's 20 steps:
-the share within 5 mm with the library's tracker, with `walls`, and for the ideal controllers
+the share within 5 mm with the library's tracker, with `walls`, with the aliasing-cost
+protocol's tracker (`walls` and the goal searched for `goal_steps`), and for the ideal controllers
 that know the observation (the perfect encoder) and the history (the perfect filter), in all
 and by the start's |y|. One JSON line.
 
@@ -23,6 +24,7 @@ import torch
 from tvad_mini.control import LQR
 from tvad_mini.models.latent_models import load_model
 from tvad_mini.protocols import rod
+from tvad_mini.protocols.aliasing_cost import ROD_TRACKER
 from tvad_mini.recipes import pretrained, recipe_env
 from tvad_mini.tracking import TRACKER
 from tvad_mini.trials import closed_loop, starts_and_goals
@@ -33,11 +35,12 @@ Y_BANDS_MM = (0, 20, 40, 61)        # bands of the start's |y|; on the collar ro
 
 def bounds(env, model, n_trials: int, seed: int = STARTS_SEED) -> dict:
     """Shares within 5 mm of n_trials starts (seed `seed`) for the model with the library's
-    tracker and with `walls`, and for the perfect encoder and filter: in all, and per band of
-    the start's |y| (Y_BANDS_MM)."""
+    tracker, with `walls` and with aliasing_cost.ROD_TRACKER, and for the perfect encoder and
+    filter: in all, and per band of the start's |y| (Y_BANDS_MM)."""
     starts, goals = starts_and_goals(env, n_trials, seed)
     errors = {}
-    for name, tracker in (("model", TRACKER), ("model, walls", TRACKER.replace(walls=True))):
+    for name, tracker in (("model", TRACKER), ("model, walls", TRACKER.replace(walls=True)),
+                          ("model, walls, goal search", ROD_TRACKER)):
         trials = closed_loop(env, model, LQR(model, r=rod.TABLE2["r"]), starts, goals, rod.TABLE2["steps"], seed, tracker)
         errors[name] = trials.errors
     for knows, name in (("observation", "perfect encoder"), ("history", "perfect filter")):
@@ -73,7 +76,7 @@ def chosen_model(args):
 def main() -> None:
     parser = model_arguments(__doc__.split("\n\n")[0])
     parser.add_argument("--starts", type=int, default=100, metavar="N")
-    parser.add_argument("--starts-seed", type=int, default=STARTS_SEED, help="the protocol's starts are seed 0")
+    parser.add_argument("--starts-seed", type=int, default=STARTS_SEED, help="Table 2's starts are seed 2")
     args = parser.parse_args()
     if args.starts < 1:
         parser.error(f"--starts must be a number of trials (1 or more), got {args.starts}")

@@ -257,6 +257,11 @@ def test_aliasing_cost_layout():
     assert "| VAD (ours) | 95% | 50% | - |" in text
     assert "What each chart carries on the collar rod, bubbles" in text and f"| VAD (ours) | 0 {CHART_ROW}" in text
     assert "| perfect encoder | 100.0 | 0 / 0 / 2 | 2% |" in text
+    results = fake_aliasing_cost_results()
+    row = results["rod"]["bubbles"]["collar"]["vad"].by_seed[0]
+    results["rod"]["bubbles"]["collar"]["vad"] = measured({0: row, 1: {**row, "reached": np.array([1.0, 1.0])}})
+    results["rod"]["bubbles"]["plain"]["vad"] = measured({0: row, 1: row})
+    assert "| 50% / 50% | " in aliasing_cost_tables(results) and " | 50% / 100% | " in aliasing_cost_tables(results)
     assert "(2 trials of at most 200 steps, latent LQR with R = 0.01 I)" in text
 
 

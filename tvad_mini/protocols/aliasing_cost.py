@@ -20,11 +20,21 @@ from ..results import by_method
 from ..settings import check_count
 from ..tables import CHART_NOTE, NAMES, bounds_table, chart_table, spread
 from ..tasks import Task
+from ..tracking import TRACKER
 from . import cartpole, rod, world_protocols
 
 SEEDS = (0, 1, 2)                   # the training seeds of the model tables (--quick: one)
 HANDLES = ("plain", "collar")
-ROD_TRIALS, ROD_TRIALS_QUICK = rod.TABLE2["n_trials"], 10
+# The models' rod trials start where the ideal controllers' do (rod.BOUND_TRIALS, Table 2's seed).
+ROD_TRIALS, ROD_TRIALS_QUICK = rod.BOUND_TRIALS["n_trials"], 10
+# The rod rows' tracker is told where the world's box cut a move short (TrackerConfig.walls): on
+# the collar rod the side of the collar that the imprint hides shows there first
+# (benchmarks/bench_walls.py measures it with and without). The goal's latent is searched for
+# 200 steps without an early stop (goal_steps): the bubbles' seed-1 collar VAD holds the goal's
+# region more than once, and the early-stopped search ends in a worse-fitting copy from each of 6
+# search seeds (BCE 297-299, against 285 from all 6 with goal_steps; `python
+# benchmarks/bench_goal.py rod_collar_bubbles --seed 1`), and every trial steers there.
+ROD_TRACKER = TRACKER.replace(walls=True, goal_steps=200)
 
 
 def bounded_worlds() -> dict:
@@ -45,17 +55,17 @@ def bound_row(world: str, knows: str, representative: str, quick: bool, progress
 
 
 def collar_row(sensor: str, handle: str, kind: str, seed: int, quick: bool, progress: bool = False) -> dict:
-    """Table 2's protocol for one model of the rod with `handle` (its own recipe): each trial's
-    final pose error ("error", mm), whether it reached the goal (within rod.TOLERANCE_MM), of
-    the failed trials the share that started where the imprint cannot tell the side of the goal
-    (two-sided), and what the model believed at the first step (rod.first_step_beliefs): from
-    two-sided starts the share whose candidates lie on both sides of the goal, from the others
-    the share whose latent is placed within rod.TOLERANCE_MM of the true y and, of those further
-    than that from the goal, the share whose first move along the rod points towards it; and what
-    the model's chart carries (analysis.chart_metrics)."""
+    """Table 2's protocol (tracked with ROD_TRACKER) for one model of the rod with `handle` (its
+    own recipe): each trial's final pose error ("error", mm), whether it reached the goal (within
+    rod.TOLERANCE_MM), of the failed trials the share that started where the imprint cannot tell
+    the side of the goal (two-sided), and what the model believed at the first step
+    (rod.first_step_beliefs): from two-sided starts the share whose candidates lie on both sides
+    of the goal, from the others the share whose latent is placed within rod.TOLERANCE_MM of the
+    true y and, of those further than that from the goal, the share whose first move along the
+    rod points towards it; and what the model's chart carries (analysis.chart_metrics)."""
     name = f"rod_{sensor}" if handle == "plain" else f"rod_collar_{sensor}"
     env, model = recipe_env(name), pretrained(name, kind, seed=seed, progress=progress)
-    trials = rod.lqr_trials(env, model, n_trials=ROD_TRIALS_QUICK if quick else ROD_TRIALS)
+    trials = rod.lqr_trials(env, model, n_trials=ROD_TRIALS_QUICK if quick else ROD_TRIALS, tracker=ROD_TRACKER)
     failed = trials.errors > rod.TOLERANCE_MM
     starts = trials.trajectory["states"][:, 0]
     blind = rod.two_sided(env, starts)
@@ -119,16 +129,17 @@ def aliasing_cost(quick: bool = False, progress: bool = True, jobs: int = 1) -> 
 
 def collar_table(rows: dict) -> str:
     """{handle: {kind: Measured}} of one sensor -> per model, on each rod, the mean final pose
-    error (tables.spread over the seeds), the share of trials that reached the goal and, on the
-    collar, the share of the failed trials that started where the imprint hides the side."""
+    error (tables.spread over the seeds), each seed's share of trials that reached the goal and,
+    on the collar, the share of the failed trials that started where the imprint hides the side."""
     two, share = "{:.2f}".format, "{:.0%}".format
-    lines = ["| Method | plain rod: error [mm] | reached | collar: error [mm] | reached | "
+    per_seed = lambda measured: " / ".join(share(v) for v in measured.values("reached").mean(axis=1))
+    lines = ["| Method | plain rod: error [mm] | reached, per seed | collar: error [mm] | reached, per seed | "
              "failed trials from two-sided starts |", "|---" * 6 + "|"]
     for kind in rows["collar"]:
         plain, collar = rows["plain"][kind], rows["collar"][kind]
-        median = {metric: collar.summary(metric).median for metric in ("reached", "failed_two_sided", "two_sided_starts")}
-        lines.append(f"| {NAMES[kind]} | {spread(plain.summary('error'), two)} | {share(plain.summary('reached').median)} | "
-                     f"{spread(collar.summary('error'), two)} | {share(median['reached'])} | "
+        median = {metric: collar.summary(metric).median for metric in ("failed_two_sided", "two_sided_starts")}
+        lines.append(f"| {NAMES[kind]} | {spread(plain.summary('error'), two)} | {per_seed(plain)} | "
+                     f"{spread(collar.summary('error'), two)} | {per_seed(collar)} | "
                      f"{share(median['failed_two_sided'])} (of all starts: {share(median['two_sided_starts'])}) |")
     return "\n".join(lines)
 
@@ -171,8 +182,12 @@ def aliasing_cost_tables(results: dict) -> str:
     for sensor, rows in results["rod"].items():
         parts += [f"## The four models on the plain rod and the rod with a collar, {sensor} (Table 2's protocol)",
                   f"Error: median · mean [bootstrap 95% interval] over the training seeds {results['seeds']} and "
-                  f"the trials; reached: median over the seeds of the share within {tolerance:g} mm; two-sided starts: "
-                  "poses whose imprint is shared with poses on both sides of the goal.",
+                  f"the trials; reached: each seed's share within {tolerance:g} mm ({' / '.join(map(str, results['seeds']))}). "
+                  f"{ROD_TRIALS} trials a model, from the starts of the ideal controllers' rod rows above; the "
+                  "decoder-only models' tracker is told where the world's box cut a move short, and searches the "
+                  f"goal's latent for {ROD_TRACKER.goal_steps} steps (`TrackerConfig(walls=True, goal_steps="
+                  f"{ROD_TRACKER.goal_steps})`). Two-sided starts: poses whose imprint is shared with poses on both "
+                  "sides of the goal.",
                   collar_table(rows),
                   f"What each model believed at the first step on the collar rod, {sensor}, per training seed "
                   f"({' / '.join(map(str, results['seeds']))}); its candidates and latent placed at the training states "
@@ -188,4 +203,5 @@ def aliasing_cost_tables(results: dict) -> str:
 
 
 TASKS = {"aliasing-cost": Task(aliasing_cost, aliasing_cost_tables,
-                               "ideal-controller bounds on every world, the rod and the cartpole with a collar")}
+                               "ideal-controller bounds on every world, the rod and the cartpole with a collar",
+                               recipes=tuple(f"rod_{handle}{sensor}" for handle in ("", "collar_") for sensor in SENSORS))}
