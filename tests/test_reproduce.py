@@ -261,7 +261,10 @@ def test_aliasing_cost_layout():
     row = results["rod"]["bubbles"]["collar"]["vad"].by_seed[0]
     results["rod"]["bubbles"]["collar"]["vad"] = measured({0: row, 1: {**row, "reached": np.array([1.0, 1.0])}})
     results["rod"]["bubbles"]["plain"]["vad"] = measured({0: row, 1: row})
-    assert "| 50% / 50% | " in aliasing_cost_tables(results) and " | 50% / 100% | " in aliasing_cost_tables(results)
+    text = aliasing_cost_tables(results)
+    assert "| 50% / 50% | " in text and " | 50% / 100% | 40% (of all starts: 50%) |" in text
+    results["rod"]["bubbles"]["collar"]["vad"] = measured({0: {**row, "failed_two_sided": float("nan")}})
+    assert " | 50% | - (of all starts: 50%) |" in aliasing_cost_tables(results)     # no failed trial on any seed
     assert "(2 trials of at most 200 steps, latent LQR with R = 0.01 I)" in text
 
 

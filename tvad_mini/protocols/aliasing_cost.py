@@ -130,18 +130,26 @@ def aliasing_cost(quick: bool = False, progress: bool = True, jobs: int = 1) -> 
 def collar_table(rows: dict) -> str:
     """{handle: {kind: Measured}} of one sensor -> per model, on each rod, the mean final pose
     error (tables.spread over the seeds), each seed's share of trials that reached the goal and,
-    on the collar, the share of the failed trials that started where the imprint hides the side."""
-    two, share = "{:.2f}".format, "{:.0%}".format
+    on the collar, the share of the failed trials that started where the imprint hides the side
+    (the median over the seeds with failed trials; "-" where none has one)."""
+    two, share = "{:.2f}".format, lambda value: "-" if np.isnan(value) else f"{value:.0%}"
     per_seed = lambda measured: " / ".join(share(v) for v in measured.values("reached").mean(axis=1))
     lines = ["| Method | plain rod: error [mm] | reached, per seed | collar: error [mm] | reached, per seed | "
              "failed trials from two-sided starts |", "|---" * 6 + "|"]
     for kind in rows["collar"]:
         plain, collar = rows["plain"][kind], rows["collar"][kind]
-        median = {metric: collar.summary(metric).median for metric in ("failed_two_sided", "two_sided_starts")}
+        median = {metric: seeds_median(collar, metric) for metric in ("failed_two_sided", "two_sided_starts")}
         lines.append(f"| {NAMES[kind]} | {spread(plain.summary('error'), two)} | {per_seed(plain)} | "
                      f"{spread(collar.summary('error'), two)} | {per_seed(collar)} | "
                      f"{share(median['failed_two_sided'])} (of all starts: {share(median['two_sided_starts'])}) |")
     return "\n".join(lines)
+
+
+def seeds_median(measured, metric: str) -> float:
+    """The median over the training seeds of each seed's mean `metric` of `measured`, over the
+    seeds where it is defined (a share of no trials is NaN); NaN where it is nowhere."""
+    values = measured.values(metric).mean(axis=1)
+    return float(np.nanmedian(values)) if np.isfinite(values).any() else float("nan")
 
 
 def beliefs_table(collar: dict) -> str:
