@@ -92,7 +92,7 @@ def lesson_recipes(names) -> list[str]:
 def test_lesson_recipes_are_what_the_lessons_load():
     from tvad_mini.recipes import RECIPES
     assert lesson_recipes(RECIPES) == ["moving_block", "moving_block_walls", "moving_block_full", "rod_bubbles",
-                                       "rod_gelslim", "rod_collar_gelslim", "rod_collar_gelslim_free"]
+                                       "rod_gelslim", "rod_collar_bubbles", "rod_collar_gelslim", "rod_collar_gelslim_free"]
 
 
 @pytest.fixture(scope="module")

@@ -385,7 +385,9 @@ def test_every_world_trains_from_scratch_by_its_recipe(name, kind):
     the recipes' own code path (train_recipe), on a short budget (one start search where the
     recipe has them)."""
     from tvad_mini.recipes import matches, recipe, train_recipe
-    rounds = min(recipe(name, kind)["train"].get("start_search_rounds", 0), 1)
+    options = recipe(name, kind)["train"]
+    rounds = min(options.get("start_search_rounds", 0), 1)
+    runs = 2 if options.get("tangent_align") else 1                  # tangent_align runs the steps again
     model = train_recipe(name, kind, seed=0, steps=150, start_search_steps=25, start_search_rounds=rounds)
-    assert matches(model, name, kind, 0) is None and len(model.history["loss"]) == rounds * 25 + 150
+    assert matches(model, name, kind, 0) is None and len(model.history["loss"]) == rounds * 25 + runs * 150
     assert np.mean(model.history["rec"][-10:]) < 0.85 * model.history["rec"][0]        # it learns
