@@ -12,7 +12,7 @@ is one of these commands.
     python benchmarks/bench_chart.py rod_collar_bubbles ad '{"rollout_codebook": true}' --seed 1
     python benchmarks/bench_chart.py rod_collar_bubbles vad '{"rollout_codebook": true, "start_search_rounds": 4}' '{"action_step": 1.0}'
     python benchmarks/bench_chart.py rod_collar_gelslim vad '{"start_search_rounds": 0}' --from-pose --bounds 100
-    python benchmarks/bench_chart.py rod_collar_bubbles vad '{"tangent_align": true}' --seed 1 --bounds 100
+    python benchmarks/bench_chart.py rod_collar_bubbles vad '{"tangent_rounds": 1}' --seed 1 --bounds 100
 
 `--from-pose` starts the codebook at the true pose s, centred, as the latent B s: the chart in
 which a regrasp u (the pose's change) moves the latent by B u, as the rollouts move it. A

@@ -180,18 +180,18 @@ def test_tangent_agreement_keeps_matches_whose_imprints_see_and_answer_a_move_al
     assert agree[:, 1].tolist() == [True, False, False] and agree[:, 0].all()
 
 
-def test_tangent_align_comes_between_two_runs_of_the_steps_and_needs_the_rollout_codebook(env, data, monkeypatch):
+def test_each_tangent_round_aligns_and_runs_the_steps_again_and_needs_the_rollout_codebook(env, data, monkeypatch):
     aligned = []                                                          # the codebook each alignment was given
     monkeypatch.setattr(tv.training, "tangent_align", lambda model, codebook: aligned.append(type(codebook)))
     model = make_model("ad", env, hidden=16)
     history = train(model, data, seed=1, progress=False, steps=4, batch_size=16, rollout_codebook=True,
-                    start_search_rounds=1, start_search_steps=3, tangent_align=True)
-    assert aligned == [RolloutCodebook] and len(history["loss"]) == 3 + 2 * 4
+                    start_search_rounds=1, start_search_steps=3, tangent_rounds=2)
+    assert aligned == [RolloutCodebook] * 2 and len(history["loss"]) == 3 + 3 * 4
     assert type(model.codebook) is tv.models.codebook.Codebook
     train(make_model("ad", env, hidden=16), data, progress=False, steps=2, rollout_codebook=True)
-    assert aligned == [RolloutCodebook]                                   # not without the option
-    with pytest.raises(ValueError, match="tangent_align needs rollout_codebook=True"):
-        train(make_model("ad", env, hidden=16), data, progress=False, steps=1, tangent_align=True)
+    assert aligned == [RolloutCodebook] * 2                               # not without the option
+    with pytest.raises(ValueError, match="tangent_rounds needs rollout_codebook=True"):
+        train(make_model("ad", env, hidden=16), data, progress=False, steps=1, tangent_rounds=1)
 
 
 def test_start_search_rounds_come_before_the_steps_and_need_the_rollout_codebook(env, data):
@@ -387,7 +387,7 @@ def test_every_world_trains_from_scratch_by_its_recipe(name, kind):
     from tvad_mini.recipes import matches, recipe, train_recipe
     options = recipe(name, kind)["train"]
     rounds = min(options.get("start_search_rounds", 0), 1)
-    runs = 2 if options.get("tangent_align") else 1                  # tangent_align runs the steps again
+    runs = 1 + options.get("tangent_rounds", 0)                      # each tangent round runs the steps again
     model = train_recipe(name, kind, seed=0, steps=150, start_search_steps=25, start_search_rounds=rounds)
     assert matches(model, name, kind, 0) is None and len(model.history["loss"]) == rounds * 25 + runs * 150
     assert np.mean(model.history["rec"][-10:]) < 0.85 * model.history["rec"][0]        # it learns

@@ -7,8 +7,9 @@ learning rate in its own optimiser parameter group. With `rollout_codebook` only
 trajectory's first entry is free and the others are rolled out from it by the model's (A, B)
 (models.codebook.RolloutCodebook), so the chart moves with every action; `start_search_rounds`
 then first runs that many rounds of `start_search_steps` steps, each followed by a search over
-the starts for a placement the trajectories share (models.start_search); `tangent_align` follows
-the steps with one tangent-checked alignment of the starts and then runs the steps again.
+the starts for a placement the trajectories share (models.start_search); `tangent_rounds`
+follows the steps with that many rounds of a tangent-checked alignment of the starts, each
+followed by the steps again.
 """
 from __future__ import annotations
 
@@ -47,7 +48,7 @@ class TrainConfig(Settings):
     start_search_rounds: int = count(0, minimum=0)    # with rollout_codebook: rounds of steps + start search
     start_search_steps: int = count(500)              # steps of each such round (constant lr), before `steps`
     align_starts: bool = flag(False)                  # each round ends aligning the starts by distinctive matches
-    tangent_align: bool = flag(False)                 # after the steps: a tangent-checked alignment, then the steps again
+    tangent_rounds: int = count(0, minimum=0)         # after the steps: rounds of a tangent-checked alignment + the steps
 
 
 def check_data(model: LatentModel, data: Trajectories, rollout_steps: int) -> None:
@@ -94,8 +95,8 @@ def train(model: LatentModel, data: Trajectories, seed: int = 0, progress: bool 
     config: a TrainConfig (default TrainConfig()), with `overrides` (its field names)
     replacing some fields. The same model, data and seed give identical weights.
     Returns the history {"loss", "rec", "pred", "cons", "reg" (and "inv" where w_inv > 0): list
-    of floats, one per step, start_search_rounds * start_search_steps + steps in all, with twice
-    the steps under tangent_align}, also kept as `model.history` (saved with the model).
+    of floats, one per step, start_search_rounds * start_search_steps + (1 + tangent_rounds) *
+    steps in all}, also kept as `model.history` (saved with the model).
     """
     cfg = (config or TrainConfig()).replace(**overrides)
     check_data(model, data, cfg.rollout_steps)
@@ -106,8 +107,8 @@ def train(model: LatentModel, data: Trajectories, seed: int = 0, progress: bool 
         raise ValueError("start_search_rounds needs rollout_codebook=True: the search moves each trajectory's start")
     if cfg.align_starts and not cfg.start_search_rounds:
         raise ValueError("align_starts needs start_search_rounds >= 1: the alignment ends each round of the start search")
-    if cfg.tangent_align and not cfg.rollout_codebook:
-        raise ValueError("tangent_align needs rollout_codebook=True: the alignment moves each trajectory's start")
+    if cfg.tangent_rounds and not cfg.rollout_codebook:
+        raise ValueError("tangent_rounds needs rollout_codebook=True: the alignment moves each trajectory's start")
     obs = torch.as_tensor(data.obs, dtype=torch.float32)                     # (N, T+1, *obs_shape)
     actions = torch.as_tensor(data.actions, dtype=torch.float32)             # (N, T, n_u)
     terms_used = (*TERMS, "inv") if cfg.w_inv > 0 else TERMS
@@ -125,7 +126,7 @@ def train(model: LatentModel, data: Trajectories, seed: int = 0, progress: bool 
                 if cfg.align_starts:       # after the search: a search right after it reverts it (issue 32's notes)
                     align_starts(model, model.codebook)
             fit(model, data, obs, actions, cfg, progress, history)
-            if cfg.tangent_align:          # the decoder's tangents, once it has learned; no search after it
+            for _ in range(cfg.tangent_rounds):     # the decoder's tangents, once it has learned; no search after it
                 tangent_align(model, model.codebook)
                 fit(model, data, obs, actions, cfg, progress, history)
         finally:

@@ -406,19 +406,26 @@ ROD_MODELS = {
 # 60% with the gelslim, against 48, 56, 44%).
 ROD_PLAIN_MODELS = {**ROD_MODELS, **{kind: {**ROD_MODELS[kind], "train": {**ROD_DECODER_TRAIN, "align_starts": True}}
                                      for kind in ("ad", "vad")}}
-# On the collar rod the decoder-only models place their starts once more after the steps, by the
-# matches whose decoder tangents agree along each action dimension (tangent_align), and run the
-# steps again. `python benchmarks/bench_chart.py rod_collar_<sensor> vad '{"tangent_align": true}'
-# --seed S --bounds 100` (100 fresh starts, seed 11, within 5 mm, the library's tracker / with
-# walls, seeds 0, 1, 2): bubbles 69 / 98, 58 / 58, 68 / 88% (without it 51 / 52, 25 / 26, 56 /
-# 67%; the perfect encoder 91%), gelslim 70 / 95, 78 / 92, 78 / 96% (62 / 74, 64 / 75, 58 / 59%;
-# 73%). AD, seed 0: bubbles 64 / 84% (56 / 65%), gelslim 74 / 94% (56 / 72%). 3000 steps more:
-# 276-354 s per model with 2 jobs. The chart's affine R^2 of y stays 0.02-0.12.
-ROD_COLLAR_MODELS = {**ROD_MODELS, **{kind: {**ROD_MODELS[kind], "train": {**ROD_DECODER_TRAIN, "tangent_align": True}}
+# On the collar rod the decoder-only models place their starts again after the steps, by the
+# matches whose decoder tangents agree along each action dimension (models.start_search.
+# tangent_align), and run the steps again: three rounds of it (tangent_rounds). One round,
+# `python benchmarks/bench_chart.py rod_collar_<sensor> vad '{"tangent_rounds": 1}' --seed S
+# --bounds 100` (100 fresh starts, seed 11, within 5 mm, the library's tracker / with walls,
+# seeds 0, 1, 2): bubbles 69 / 98, 58 / 58, 68 / 88% (without it 51 / 52, 25 / 26, 56 / 67%; the
+# perfect encoder 91%), gelslim 70 / 95, 78 / 92, 78 / 96% (62 / 74, 64 / 75, 58 / 59%; 73%).
+# With one round the bubbles' seeds 1 and 2 keep the goal's region in copies along y, and their
+# VAD stays at or below the perfect encoder. Each round places the starts by the tangents of a
+# decoder that has learned the last placement; three rounds were chosen on those two seeds by
+# running a second and a third round on from their one-round models (issue 32's notes). 3000
+# steps a round, about 100 s with 2 jobs; the whole recipe about 460 s a model with 2 jobs. The
+# results page (reproduce aliasing-cost) gives the recipe's models, trained from scratch, and
+# `python benchmarks/bench_goal.py rod_collar_bubbles --seed S` how far apart they hold the goal.
+ROD_COLLAR_MODELS = {**ROD_MODELS, **{kind: {**ROD_MODELS[kind], "train": {**ROD_DECODER_TRAIN, "tangent_rounds": 3}}
                                       for kind in ("ad", "vad")}}
 # VAD trained freely, as the rod recipe trained it before issue 32 (every codebook entry and B
-# free): lesson 08's chart before the three options, on the collar rod with the gelslim. One kind
-# only, since the shipped models must stay under 20 MB; no results page measures it.
+# free): lesson 08's chart before action_step, rollout_codebook and the start search, on the
+# collar rod with the gelslim. One kind only, since the shipped models must stay under 20 MB; no
+# results page measures it.
 ROD_FREE_MODELS = {"vad": {"config": {"init_log_var": 1.0}, "train": ROD_TRAIN}}
 RECIPES = {
     **{f"rod_{sensor}": {"world": {"name": "rod", "settings": {"sensor": sensor, "rod_diameter_mm": 20.0,
