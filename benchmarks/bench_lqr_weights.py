@@ -8,7 +8,8 @@ The rules: the protocols' Q = I, R = r I ("identity") and the scale-free control
 (Q from the training latents' covariance, R from the action box; "spread"), each for some r.
 The figure per world is its protocol's: moving block (Table 1, LQR, 100 trials, 10 steps): the
 share ending on the goal and the mean error in cells; plain rod and collar rod (Table 2's 20
-steps; 50 and 100 starts): the share ending within 5 mm and the mean error in mm; cartpole
+steps; 50 and 100 starts; the collar tracked as the aliasing-cost protocol tracks it, with
+ROD_TRACKER): the share ending within 5 mm and the mean error in mm; cartpole
 (Table 3, 20 trials, at most 200 steps): the mean steps survived and the rod angle error.
 
 The protocols build their controller as LQR(model, r=...); this benchmark replaces that name in
@@ -28,6 +29,7 @@ from tvad_mini import control
 from tvad_mini.analysis.latents import training_latents
 from tvad_mini.envs import make_env
 from tvad_mini.protocols import cartpole, moving_block, rod
+from tvad_mini.protocols.aliasing_cost import ROD_TRACKER
 from tvad_mini.recipes import pretrained, recipe_env, recipe_part
 
 RULES = ("identity:0.1", "identity:0.01", "spread:0.1", "spread:0.01", "spread:0.001")
@@ -68,7 +70,8 @@ def measure(world: str, sensor: str, model, trial_seed: int | None = None) -> di
         return {"on_goal": moving_block.on_goal(trials.errors), "mean_error": float(trials.errors.mean())}
     if world in ("rod", "collar"):
         env = make_env("rod", sensor=sensor, handle="plain" if world == "rod" else "collar")
-        trials = rod.lqr_trials(env, model, n_trials=50 if world == "rod" else 100, **seed)
+        collar = {} if world == "rod" else {"n_trials": 100, "tracker": ROD_TRACKER}
+        trials = rod.lqr_trials(env, model, **{"n_trials": 50, **collar, **seed})
         return {"within_5mm": rod.reached(trials), "mean_error_mm": float(trials.errors.mean())}
     trials = cartpole.cartpole_trials(make_env("cartpole", sensor=sensor), model, **{**cartpole.TABLE3, **seed})
     return {"steps": float(trials.steps.mean()), "angle": cartpole.angle_error(trials)}
