@@ -30,10 +30,11 @@ ROD_TRIALS, ROD_TRIALS_QUICK = rod.BOUND_TRIALS["n_trials"], 10
 # The rod rows' tracker is told where the world's box cut a move short (TrackerConfig.walls): on
 # the collar rod the side of the collar that the imprint hides shows there first
 # (benchmarks/bench_walls.py measures it with and without). The goal's latent is searched for
-# 200 steps without an early stop (goal_steps): the bubbles' seed-1 collar VAD holds the goal's
-# region more than once, and the early-stopped search ends in a worse-fitting copy from each of 6
-# search seeds (BCE 297-299, against 285 from all 6 with goal_steps; `python
-# benchmarks/bench_goal.py rod_collar_bubbles --seed 1`), and every trial steers there.
+# 200 steps without an early stop (goal_steps): the bubbles' seed-1 collar VAD trained with one
+# tangent round held the goal's region more than once, and the early-stopped search ended in a
+# worse-fitting copy from each of 6 search seeds (BCE 297-299, against 285 from all 6 with
+# goal_steps; `python benchmarks/bench_goal.py rod_collar_bubbles --seed 1 --load PATH`), and
+# every trial steered there. The recipe's three rounds join those copies (envs/rod.py).
 ROD_TRACKER = TRACKER.replace(walls=True, goal_steps=200)
 
 
