@@ -70,8 +70,8 @@ def measure(world: str, sensor: str, model, trial_seed: int | None = None) -> di
         return {"on_goal": moving_block.on_goal(trials.errors), "mean_error": float(trials.errors.mean())}
     if world in ("rod", "collar"):
         env = make_env("rod", sensor=sensor, handle="plain" if world == "rod" else "collar")
-        collar = {} if world == "rod" else {"n_trials": 100, "tracker": ROD_TRACKER}
-        trials = rod.lqr_trials(env, model, **{"n_trials": 50, **collar, **seed})
+        options = {"n_trials": 50} if world == "rod" else {"n_trials": 100, "tracker": ROD_TRACKER}
+        trials = rod.lqr_trials(env, model, **options, **seed)
         return {"within_5mm": rod.reached(trials), "mean_error_mm": float(trials.errors.mean())}
     trials = cartpole.cartpole_trials(make_env("cartpole", sensor=sensor), model, **{**cartpole.TABLE3, **seed})
     return {"steps": float(trials.steps.mean()), "angle": cartpole.angle_error(trials)}
