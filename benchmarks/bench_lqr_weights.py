@@ -4,7 +4,7 @@ several weight rules, the same rules for every model and world. One JSON line pe
     python benchmarks/bench_lqr_weights.py cartpole --sensor bubbles --kinds vad --seeds 0 1 2 3 4
     python benchmarks/bench_lqr_weights.py rod moving_block collar --seeds 0
 
-The rules: the protocols' Q = I, R = r I ("identity") and the scale-free control.spread_weights
+The rules: the lessons' Q = I, R = r I ("identity") and the scale-free control.spread_weights
 (Q from the training latents' covariance, R from the action box; "spread"), each for some r.
 The figure per world is its protocol's: moving block (Table 1, LQR, 100 trials, 10 steps): the
 share ending on the goal and the mean error in cells; plain rod and collar rod (Table 2's 20
@@ -12,8 +12,9 @@ steps; 50 and 100 starts; the collar tracked as the aliasing-cost protocol track
 ROD_TRACKER): the share ending within 5 mm and the mean error in mm; cartpole
 (Table 3, 20 trials, at most 200 steps): the mean steps survived and the rod angle error.
 
-The protocols build their controller as LQR(model, r=...); this benchmark replaces that name in
-the protocol modules for the length of one run, so each runs exactly its own trials.
+The protocols build their controller as LQR(model, Q=..., R=...) with the model's recipe_weights
+(spread:0.01, the rule this sweep chose); this benchmark replaces that name in the protocol modules
+for the length of one run, so each runs exactly its own trials under each rule.
 """
 from __future__ import annotations
 
@@ -26,11 +27,10 @@ import numpy as np
 import torch
 
 from tvad_mini import control
-from tvad_mini.analysis.latents import training_latents
 from tvad_mini.envs import make_env
 from tvad_mini.protocols import cartpole, moving_block, rod
 from tvad_mini.protocols.aliasing_cost import ROD_TRACKER
-from tvad_mini.recipes import pretrained, recipe_env, recipe_part
+from tvad_mini.recipes import pretrained, recipe_env, recipe_weights
 
 RULES = ("identity:0.1", "identity:0.01", "spread:0.1", "spread:0.01", "spread:0.001")
 WORLDS = ("moving_block", "rod", "collar", "cartpole")
@@ -43,8 +43,7 @@ def weights(rule: str, model, recipe: str) -> tuple[np.ndarray, np.ndarray]:
     if name == "identity":
         return np.eye(n_z), float(r) * np.eye(n_u)
     if name == "spread":
-        latents = training_latents(model, recipe_part(recipe, "train"))
-        return control.spread_weights(latents, model.action_low, model.action_high, float(r))
+        return recipe_weights(recipe, model, float(r))
     raise ValueError(f"rule must be identity:r or spread:r, got {rule!r}")
 
 

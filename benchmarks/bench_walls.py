@@ -41,7 +41,7 @@ def bounds(env, model, n_trials: int, seed: int = STARTS_SEED) -> dict:
     errors = {}
     for name, tracker in (("model", TRACKER), ("model, walls", TRACKER.replace(walls=True)),
                           ("model, walls, goal search", ROD_TRACKER)):
-        trials = closed_loop(env, model, LQR(model, r=rod.TABLE2["r"]), starts, goals, rod.TABLE2["steps"], seed, tracker)
+        trials = closed_loop(env, model, LQR(model, r=0.1), starts, goals, rod.TABLE2["steps"], seed, tracker)
         errors[name] = trials.errors
     for knows, name in (("observation", "perfect encoder"), ("history", "perfect filter")):
         errors[name] = rod.ideal_trials(env, knows, n_trials=n_trials, seed=seed).errors

@@ -6,7 +6,7 @@ import pytest
 
 import tvad_mini as tv
 from tvad_mini.envs import cartpole as cp
-from tvad_mini.protocols.cartpole import TABLE3, CartpolePolicy, mean_angles
+from tvad_mini.protocols.cartpole import CartpolePolicy, mean_angles
 
 
 @pytest.fixture(scope="module")
@@ -115,9 +115,13 @@ def test_a_model_controls_the_cartpole(world):
     tv.train(model, tv.collect(world, 8, 3, seed=0), steps=2, progress=False)
     result = tv.cartpole_trials(world, model, n_trials=2, max_steps=3, seed=0, n_candidates=4)
     assert result.steps.shape == (2,) and np.all(result.steps <= 3)
-    # Table 3's protocol weighs the model's action by its own R, not the LQR default
-    policy = CartpolePolicy(world, model, 2, seed=0, r=TABLE3["r"])
-    np.testing.assert_allclose(policy.agent.controller.R, TABLE3["r"] * np.eye(3))
+    # Table 3's protocol weighs the model's latent LQR by the weights it is given, not the default
+    Q, R = np.diag(np.arange(1.0, model.B.shape[0] + 1)), 0.5 * np.eye(3)
+    policy = CartpolePolicy(world, model, 2, seed=0, weights=(Q, R))
+    np.testing.assert_allclose(policy.agent.controller.Q, Q)
+    np.testing.assert_allclose(policy.agent.controller.R, R)
+    with pytest.raises(ValueError, match="weights"):
+        CartpolePolicy(world, "oracle", 2, seed=0, weights=(Q, R))
     with pytest.raises(ValueError, match="R"):
         tv.cartpole_trials(world, model, n_trials=2, max_steps=3, seed=0, r=-1.0)
 

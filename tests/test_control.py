@@ -144,3 +144,27 @@ def test_spread_weights_make_the_lqr_independent_of_the_latents_scale():
         spread_weights(latents, [-1.0, 0.0], [1.0, 0.0])
     with pytest.raises(ValueError, match="r must be"):
         spread_weights(latents, low, high, r=0.0)
+
+
+@pytest.mark.parametrize("kind", ["ae", "vad"])
+def test_the_protocols_weigh_by_the_spread_of_the_models_own_training_latents(kind, monkeypatch):
+    from tvad_mini.analysis.latents import training_latents
+    from tvad_mini.control import PROTOCOL_R, spread_weights
+    from tvad_mini.protocols import moving_block
+    from tvad_mini.recipes import pretrained, recipe_part, recipe_weights
+    model = pretrained("moving_block", kind)
+    Q, R = recipe_weights("moving_block", model)
+    want = spread_weights(training_latents(model, recipe_part("moving_block", "train")), model.action_low,
+                          model.action_high, PROTOCOL_R)
+    np.testing.assert_allclose(Q, want[0])
+    np.testing.assert_allclose(R, want[1])
+    assert not np.allclose(Q, np.eye(len(Q)) * Q[0, 0])      # the spread, not a multiple of I
+    built = []
+    monkeypatch.setattr(moving_block, "control_trials", lambda env, model, ctrl, *args: built.append(ctrl))
+    for name in ("lqr", "mpc"):
+        moving_block.lqr_trials(None, model, name, weights=(Q, R))
+    assert all(np.allclose(c.Q, Q) and np.allclose(c.R, R) for c in built) and len(built) == 2
+    with pytest.raises(ValueError, match="not recipe 'rod_bubbles'"):
+        recipe_weights("rod_bubbles", model)
+    with pytest.raises(ValueError, match="weights must be None or a pair"):
+        moving_block.lqr_trials(None, model, weights=Q)

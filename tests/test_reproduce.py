@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from tvad_mini.__main__ import main
+from tvad_mini.control import WEIGHTS_NOTE
 from tvad_mini.protocols.moving_block import table1_tables
 from tvad_mini.reproduce import run
 from tvad_mini.protocols.cartpole import ENDINGS
@@ -33,6 +34,7 @@ def test_table1_layout():
     # one seed: the mean of its trials [bootstrap interval], then the paper's Table 1 in brackets; the std one number
     assert table[4].startswith("| AE | 1.50 [") and "(2.13) | 1.12 (4.36) | 1.00e-03 (2.21e-03) | 2.00e-3 (21.19e-3) |" in table[4]
     assert table[5].startswith("| VAD (ours) | 0.00 (0.53) | 0.00 (2.37) |")      # no spread: the value alone
+    assert WEIGHTS_NOTE in table[-1]                     # the weights every protocol's LQR and MPC use
     assert "| VAD (ours) | 1.00e-3 | 2.50e-3 | 3.50e-3 | 98.7% | 100% | 0.00 | 0.00 | 100% |" in table
     assert "| AE | 1.00e-3 | 2.50e-3 | 3.50e-3 | 98.7% | 25% | 0.75 | 0.56 | 25% |" in table
     assert "| VAD (ours) | 0.00 | 100% | 0.00 | 100% | 1.50e-3 |" in table
@@ -157,6 +159,7 @@ def test_rod_tables_layout():
     from tvad_mini.protocols.rod import table2_tables
     text = table2_tables(fake_rod_results())
     assert "## Table 2, bubbles: final pose error [mm]" in text and "## Table 6, bubbles" in text
+    assert WEIGHTS_NOTE in text
     # ours over the seeds (paper), the median std (paper), then the range of the means over the seeds
     assert "| VAD (ours) | 6.00 [" in text and "(5.23) | 3.00 (4.06) | 4.00 to 8.00 |" in text
     assert "| AE | 2.000e-04 [" in text and "(8.6062) | 1.000e-04 (4.3312) | 2.000e-04 to 2.000e-04 |" in text
@@ -200,14 +203,14 @@ def fake_cartpole_results(seeds=(0, 1, 2)):
     runs = [[100.0, 100.0], [150.0, 150.0], [200.0, 100.0]][:len(seeds)]
     methods = {"vad": measured({seed: row(steps) for seed, steps in zip(seeds, runs)}), "none": measured({None: row([5, 5])})}
     return {"methods": {"gelslim": methods}, "seeds": list(seeds), "noise": (2.0, 5.0, 0.1),
-            "protocol": {"n_trials": 2, "max_steps": 200, "seed": 0, "r": 0.01},
+            "protocol": {"n_trials": 2, "max_steps": 200, "seed": 0},
             "differences": {"gelslim": contrasts(methods, ("steps",))}}
 
 
 def test_table3_layout():
     from tvad_mini.protocols.cartpole import table3_tables
     text = table3_tables(fake_cartpole_results())
-    assert "## Table 3, gelslim" in text and "at most 200 steps" in text and "R = 0.01 I" in text
+    assert "## Table 3, gelslim" in text and "at most 200 steps" in text and WEIGHTS_NOTE in text
     # ours over the seeds, the paper's in brackets, the range over the seeds, how the trials ended
     assert "| VAD (ours) | 150.00 · 133.33 [" in text and "(73.06) | 0.00 (23.25) | 0.0500 (0.09267) | 100.00 to 150.00 | 1 / 0 / 1 |" in text
     assert "| no correction | 5.00 | 0.00 | 0.0500 | 5.00 to 5.00 | 1 / 0 / 1 |" in text
@@ -241,7 +244,7 @@ def fake_aliasing_cost_results():
                 "two_sided_starts": np.array([True, False]), "both_sides": 0.95, "knows_y": 0.5, "towards": float("nan"), **CHART}
     pole = {"steps": np.array([100.0, 100.0]), "angle": 0.01, ("ended", "slip"): np.zeros(2), ("ended", "drop"): np.zeros(2),
             ("ended", "cap"): np.ones(2), "aliased_seen": 0.02}
-    return {"seeds": [0], "tolerance_mm": 5.0, "protocol": {"n_trials": 2, "max_steps": 200, "r": 0.01},
+    return {"seeds": [0], "tolerance_mm": 5.0, "protocol": {"n_trials": 2, "max_steps": 200},
             "bounds": {"moving block": {"state": {**bound, "reached": 1.0}, "observation, nearest": bound},
                        "cartpole": {"state": {**bound, "reached": 1.0}}},
             "rod": {"bubbles": {"plain": {"vad": measured({0: rod_row(0)})}, "collar": {"vad": measured({0: rod_row(1)})}}},
@@ -265,7 +268,7 @@ def test_aliasing_cost_layout():
     assert "| 50% / 50% | " in text and " | 50% / 100% | 40% (of all starts: 50%) |" in text
     results["rod"]["bubbles"]["collar"]["vad"] = measured({0: {**row, "failed_two_sided": float("nan")}})
     assert " | 50% | - (of all starts: 50%) |" in aliasing_cost_tables(results)     # no failed trial on any seed
-    assert "(2 trials of at most 200 steps, latent LQR with R = 0.01 I)" in text
+    assert f"(2 trials of at most 200 steps, {WEIGHTS_NOTE})" in text
 
 
 def test_quick_aliasing_cost_run(tmp_path, capsys):

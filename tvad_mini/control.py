@@ -60,7 +60,24 @@ def action_box(low, high, n_u: int) -> tuple[np.ndarray, np.ndarray]:
     return low, high
 
 
-def spread_weights(latents, action_low, action_high, r: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+# Every protocol's latent LQR and MPC (Tables 1-3, the collar rod) weigh by spread_weights with
+# this r: one rule for every model and world, where Q = I, R = r I moves with the latent's
+# arbitrary scale. Chosen by issue 32's sweep (benchmarks/bench_lqr_weights.py, docs/models.md).
+PROTOCOL_R = 0.01
+WEIGHTS_NOTE = (f"latent LQR weighted by the training latents' spread (control.spread_weights, r = {PROTOCOL_R:g}: "
+                "Q their inverse covariance / n_z, R in units of the action box)")
+
+
+def unpack_weights(weights) -> tuple:
+    """(Q, R) of `weights`: None (each left to the controller's default) or a pair (Q, R)."""
+    if weights is None:
+        return None, None
+    if not (isinstance(weights, (tuple, list)) and len(weights) == 2):
+        raise ValueError(f"weights must be None or a pair (Q, R) of cost matrices, got {type(weights).__name__}")
+    return tuple(weights)
+
+
+def spread_weights(latents, action_low, action_high, r: float = PROTOCOL_R) -> tuple[np.ndarray, np.ndarray]:
     """Q, R that do not depend on the latent's arbitrary scale (Bryson's rule, in the latent's
     own metric): Q = Sigma^-1 / n_z with Sigma the covariance of the training latents
     (C, n_z), and R = r diag(2 / (high - low))^2 / n_u, each action in units of its box's

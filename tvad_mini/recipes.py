@@ -30,9 +30,9 @@ except ImportError:      # Windows
 
 import numpy as np
 
-from . import shipped
+from . import control, shipped
 from .analysis.chart import chart_measure, shown
-from .analysis.latents import training_states
+from .analysis.latents import training_latents, training_states
 from .data import Trajectories, collect
 from .envs import RECIPES, make_env
 from .files import atomic_write, cache_dir
@@ -149,6 +149,22 @@ def training_shown(name: str) -> np.ndarray:
     with atomic_write(path) as file:
         np.save(file, seen, allow_pickle=False)
     return seen
+
+
+def recipe_weights(name: str, model: LatentModel, r: float = control.PROTOCOL_R) -> tuple[np.ndarray, np.ndarray]:
+    """The protocols' latent LQR weights (Q (n_z, n_z), R (n_u, n_u)) for `model`, trained by
+    recipe `name`: control.spread_weights of its training latents, so that no choice of the
+    latent's scale changes its actions."""
+    if not isinstance(model, LatentModel):
+        raise ValueError(f"model must be a tvad_mini model, got {type(model).__name__}")
+    if model.world != WorldSpec.of(recipe_env(name)):
+        raise ValueError(f"model: its world is {model.world}, not recipe {name!r}'s")
+    train = recipe_part(name, "train")
+    latents = training_latents(model, train)
+    if len(latents) != len(training_states(train)):
+        raise ValueError(f"model: its codebook holds {len(latents)} entries, recipe {name!r} trains "
+                         f"{len(training_states(train))}: it was not trained on this recipe's data")
+    return control.spread_weights(latents, model.action_low, model.action_high, r)
 
 
 def cache_path(name: str, kind: str, seed: int | None = None) -> Path:

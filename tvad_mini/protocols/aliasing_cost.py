@@ -15,7 +15,8 @@ from ..ideal import REPRESENTATIVES, IdealController
 from ..models.latent_models import KINDS
 from ..parallel import run_jobs
 from ..analysis.chart import chart_metrics
-from ..recipes import default_seed, pretrained, recipe_chart_measure, recipe_data, recipe_env
+from ..control import WEIGHTS_NOTE
+from ..recipes import default_seed, pretrained, recipe_chart_measure, recipe_data, recipe_env, recipe_weights
 from ..results import by_method
 from ..settings import check_count
 from ..tables import CHART_NOTE, NAMES, bounds_table, chart_table, spread
@@ -66,7 +67,8 @@ def collar_row(sensor: str, handle: str, kind: str, seed: int, quick: bool, prog
     rod points towards it; and what the model's chart carries (analysis.chart_metrics)."""
     name = f"rod_{sensor}" if handle == "plain" else f"rod_collar_{sensor}"
     env, model = recipe_env(name), pretrained(name, kind, seed=seed, progress=progress)
-    trials = rod.lqr_trials(env, model, n_trials=ROD_TRIALS_QUICK if quick else ROD_TRIALS, tracker=ROD_TRACKER)
+    trials = rod.lqr_trials(env, model, n_trials=ROD_TRIALS_QUICK if quick else ROD_TRIALS, tracker=ROD_TRACKER,
+                            weights=recipe_weights(name, model))
     failed = trials.errors > rod.TOLERANCE_MM
     starts = trials.trajectory["states"][:, 0]
     blind = rod.two_sided(env, starts)
@@ -207,7 +209,7 @@ def aliasing_cost_tables(results: dict) -> str:
                   chart_table(rows["collar"], rod.COORDINATES, rod.ACTIONS)]
     for sensor, methods in results["cartpole"].items():
         parts.append(f"## Table 3 on the cartpole holding the collar, {sensor} ({protocol['n_trials']} trials of at most "
-                     f"{protocol['max_steps']} steps, latent LQR with R = {protocol['r']:g} I)\n" + pole_table(methods))
+                     f"{protocol['max_steps']} steps, {WEIGHTS_NOTE})\n" + pole_table(methods))
     return "\n\n".join(parts)
 
 

@@ -9,14 +9,14 @@ import time
 import numpy as np
 
 from ..arrays import as_array
-from ..control import LQR
+from ..control import LQR, WEIGHTS_NOTE, unpack_weights
 from ..envs import make_env
 from ..envs.cartpole import TactileCartpole
 from ..envs.rod import SENSORS
 from ..ideal import IdealController
 from ..models.latent_models import KINDS, LatentModel
 from ..parallel import run_jobs
-from ..recipes import pretrained, training_seeds
+from ..recipes import pretrained, recipe_weights, training_seeds
 from ..results import by_method, contrasts
 from ..settings import check_count
 from ..tables import NAMES, beside, differences_table, seeds_note, spread
@@ -35,14 +35,15 @@ REFERENCES = ("oracle", "none")
 
 class CartpolePolicy:
     """The low level under test, batched over n trials: poses (n, 3) and imprints (n, *obs)
-    -> regrasp actions (n, 3). `controller` is a model (its LatentController with latent LQR,
-    R = r I, the tracker scoring the latest `window` imprints only: the cart's pushes move the
-    pose between imprints, unknown to the dynamics; the goal latent from the goal imprint),
+    -> regrasp actions (n, 3). `controller` is a model (its LatentController with latent LQR
+    weighted by `weights` (Q, R), the tables' recipe_weights, or else by Q = I, R = r I; the
+    tracker scoring the latest `window` imprints only: the cart's pushes move the pose between
+    imprints, unknown to the dynamics; the goal latent from the goal imprint),
     "oracle" (u = goal - s, with Gaussian noise of std `pose_noise` (3,) on s if given),
     "none" (u = 0), or an IdealController that knows the "state" or the "observation" (no
     filter: the pushes are unknown to any dynamics)."""
 
-    def __init__(self, env, controller, n: int, seed: int, r: float = 0.1, pose_noise=None,
+    def __init__(self, env, controller, n: int, seed: int, r: float = 0.1, weights=None, pose_noise=None,
                  window: int = 1, n_candidates: int = TRACKER.n_candidates):
         if isinstance(controller, str) and controller not in REFERENCES:
             raise ValueError(f"controller must be a model or one of {REFERENCES}, got {controller!r}")
@@ -54,6 +55,8 @@ class CartpolePolicy:
                              "the cart's pushes move the pose between imprints, unknown to the dynamics")
         if pose_noise is not None and controller != "oracle":
             raise ValueError("pose_noise is for the oracle controller only")
+        if weights is not None and not isinstance(controller, LatentModel):
+            raise ValueError("weights are for a model's latent LQR only")
         self.env, self.controller = env, controller
         self.noise = None if pose_noise is None else as_array(pose_noise, "pose_noise", (3,))
         if self.noise is not None and np.any(self.noise < 0):
@@ -62,7 +65,8 @@ class CartpolePolicy:
         self.goal = np.repeat(env.goal_state[None], n, axis=0)
         if isinstance(controller, LatentModel):
             tracker = TRACKER.replace(n_candidates=n_candidates, seed=seed, window=window)
-            self.agent = LatentController(controller, LQR(controller, r=r), tracker)
+            Q, R = unpack_weights(weights)
+            self.agent = LatentController(controller, LQR(controller, Q=Q, R=R, r=r), tracker)
 
     def __call__(self, poses: np.ndarray, obs: np.ndarray, last_regrasp: np.ndarray | None) -> np.ndarray:
         if self.controller == "none":
@@ -169,15 +173,12 @@ def reached(trials: Trials) -> float:
 
 
 # `python -m tvad_mini reproduce cartpole` (tvad_mini.reproduce): Table 3, 20 trials (paper) capped
-# at 200 steps, the models' latent LQR with R = CARTPOLE_R I. The low level must undo each push
-# before the next one comes; at R = 0.1 I one regrasp leaves about 0.56-0.59 of a small y error
-# for the typical model, at 0.01 I 0.27-0.29 (lesson 07, seeds 0-2). Issue 32's notes measured VAD
-# on seeds 0-4, both sensors: at 0.1 I 3 of the 10 models survived >= 190 steps on these trials,
-# at 0.01 I all 10 survived all 200, on these trials and on trial seed 1 (no choice made there);
-# AD gained on every seed but one, where it was equal (benchmarks/bench_lqr_weights.py cartpole).
-CARTPOLE_R = 0.01
-TABLE3 = {"n_trials": 20, "max_steps": 200, "seed": 0, "r": CARTPOLE_R}
-TABLE3_QUICK = {"n_trials": 5, "max_steps": 50, "seed": 0, "r": CARTPOLE_R}
+# at 200 steps, the models' latent LQR with their recipe_weights (control.PROTOCOL_R). The low level
+# must undo each push before the next one comes: with Q = I a ten times cheaper action than the
+# rod's R = 0.1 I keeps the pole up far longer (lesson 07 measures it); the spread rule gives every
+# world one rule instead (benchmarks/bench_lqr_weights.py cartpole).
+TABLE3 = {"n_trials": 20, "max_steps": 200, "seed": 0}
+TABLE3_QUICK = {"n_trials": 5, "max_steps": 50, "seed": 0}
 ENDINGS = ("slip", "drop", "cap")
 
 
@@ -190,8 +191,11 @@ def trials_row(trials: Trials) -> dict:
 
 def low_level(method: str, seed, recipe: str, progress: bool = False) -> dict:
     """cartpole_trials' options for `method`: a reference's, or the model of `recipe` and `method`
-    (a kind) with training seed `seed`."""
-    return CARTPOLE_REFERENCES.get(method) or {"controller": pretrained(recipe, method, seed=seed, progress=progress)}
+    (a kind) with training seed `seed` and its recipe_weights."""
+    if method in CARTPOLE_REFERENCES:
+        return CARTPOLE_REFERENCES[method]
+    model = pretrained(recipe, method, seed=seed, progress=progress)
+    return {"controller": model, "weights": recipe_weights(recipe, model)}
 
 
 def table3_job(sensor: str, method: str, seed, protocol: dict, progress: bool = False) -> dict:
@@ -237,7 +241,7 @@ def table3_tables(results: dict) -> str:
     the noise."""
     protocol = results["protocol"]
     parts = [f"Ours (paper). {protocol['n_trials']} trials (paper: 20) of at most {protocol['max_steps']} steps per seed; "
-             f"low level: the rod world's models with latent LQR (Q = I, R = {protocol['r']:g} I), or a reference; "
+             f"low level: the rod world's models ({WEIGHTS_NOTE}), or a reference; "
              f"the noisy oracle sees the pose with "
              f"Gaussian noise of std {results['noise']} (mm, mm, rad). {seeds_note(results)}"]
     spread_column = len(results["seeds"]) > 1

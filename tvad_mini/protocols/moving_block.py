@@ -11,33 +11,35 @@ import numpy as np
 
 from .. import aliasing, viz
 from ..analysis import embedding_cost, latent_topology, noise_sensitivity, training_latents
-from ..control import LQR, MPC
+from ..control import LQR, MPC, WEIGHTS_NOTE, unpack_weights
 from ..evaluate import HORIZONS, history_errors, prediction_errors, unaliased_exactness
 from ..ideal import ideal_control_trials
 from ..models.latent_models import KINDS
 from ..parallel import run_jobs
-from ..recipes import default_seed, pretrained, recipe, recipe_data, recipe_env, train_recipe, training_seeds
+from ..recipes import default_seed, pretrained, recipe, recipe_data, recipe_env, recipe_weights, train_recipe, training_seeds
 from ..results import by_method, contrasts
 from ..settings import check_count
 from ..tables import NAMES, beside, differences_table, milli, seeds_note, spread, table4, table5, topology_table
 from ..tasks import Task
 from ..trials import Trials, control_trials, starts_and_goals
 
-TABLE1 = {"n_trials": 100, "steps": 10, "r": 0.1, "mpc_horizon": 10, "seed": 0}
+TABLE1 = {"n_trials": 100, "steps": 10, "mpc_horizon": 10, "seed": 0}
 
 
-def controller(model, name: str, r: float = TABLE1["r"], horizon: int = TABLE1["mpc_horizon"], Q=None):
+def controller(model, name: str, r: float = 0.1, horizon: int = TABLE1["mpc_horizon"], Q=None, R=None):
     """The Table 1 controller `name` ("lqr": clipped LQR, "mpc": box-constrained MPC over
-    `horizon` steps) of a model, with R = r I and Q (default I)."""
+    `horizon` steps) of a model, with Q (default I) and R (default r I)."""
     if name not in ("lqr", "mpc"):
         raise ValueError(f"controller must be 'lqr' or 'mpc', got {name!r}")
-    return LQR(model, Q=Q, r=r) if name == "lqr" else MPC(model, horizon=horizon, Q=Q, r=r)
+    return LQR(model, Q=Q, R=R, r=r) if name == "lqr" else MPC(model, horizon=horizon, Q=Q, R=R, r=r)
 
 
 def lqr_trials(env, model, name: str = "lqr", n_trials: int = TABLE1["n_trials"], steps: int = TABLE1["steps"],
-               seed: int = TABLE1["seed"]) -> Trials:
-    """Table 1's trials of `model` with the controller `name` ("lqr" or "mpc") on `env`."""
-    return control_trials(env, model, controller(model, name), n_trials, steps, seed)
+               seed: int = TABLE1["seed"], weights=None) -> Trials:
+    """Table 1's trials of `model` with the controller `name` ("lqr" or "mpc") on `env`,
+    weighted by `weights` (Q, R) (the tables pass recipe_weights) or else by Q = I, R = 0.1 I."""
+    Q, R = unpack_weights(weights)
+    return control_trials(env, model, controller(model, name, Q=Q, R=R), n_trials, steps, seed)
 
 
 KNOWS = ("state", "observation", "history")       # what the ideal controllers may know here
@@ -84,11 +86,12 @@ def table1_job(kind: str, seed: int, quick: bool, figure: bool, progress: bool =
         test, full_test = test[:100], full_test[:100]
     n_trials = 30 if quick else TABLE1["n_trials"]
     errors, history = prediction_errors(model, test), history_errors(model, test)
-    trials = {name: lqr_trials(env, model, name, n_trials) for name in ("lqr", "mpc")}
+    weights, full_weights = recipe_weights("moving_block", model), recipe_weights("moving_block_full", full_model)
+    trials = {name: lqr_trials(env, model, name, n_trials, weights=weights) for name in ("lqr", "mpc")}
     row = {"reconstruction": errors["reconstruction"], **{("prediction", h): errors[h] for h in HORIZONS},
            **{("history", h): history[h] for h in HORIZONS}, "unaliased_exact": unaliased_exactness(env, model, test),
            **{name: result.errors for name, result in trials.items()},
-           "full_lqr": lqr_trials(full, full_model, "lqr", n_trials).errors,
+           "full_lqr": lqr_trials(full, full_model, "lqr", n_trials, weights=full_weights).errors,
            "full_prediction_1": prediction_errors(full_model, full_test, (1,))[1]}
     if not figure:
         return row, None
@@ -165,7 +168,7 @@ def table1_tables(results: dict) -> str:
     if results.get("differences"):
         lines += ["", "Differences of the mean pose error [cells], VAD against each other model:", "",
                   differences_table({name.upper(): gaps for name, gaps in results["differences"].items()}, two, "cells")]
-    lines.append(f"\nPose errors in cells (Manhattan) after {results['control']['steps']} steps over "
+    lines.append(f"\nPose errors in cells (Manhattan) after {results['control']['steps']} steps ({WEIGHTS_NOTE}) over "
                  f"{results['n_trials']} trials per seed; errors are per-pixel MSE on the test trajectories; the encoder "
                  f"floor (the smallest 1-step error from x_t alone) is {milli(results['encoder_floor'])}.")
     return "\n".join(lines)

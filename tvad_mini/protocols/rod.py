@@ -1,7 +1,7 @@
-"""The rod world's protocol (paper section 5.3, Tables 2 and 6): latent LQR (R = r I) from the
-tracker's latent for 20 steps, from random starts to the goal pose, given only as its imprint;
-the pose error in mm and the final imprint's error. Also what `reproduce rod` measures and
-prints (Tables 2 and 6)."""
+"""The rod world's protocol (paper section 5.3, Tables 2 and 6): latent LQR (weighted by the
+model's recipe_weights) from the tracker's latent for 20 steps, from random starts to the goal
+pose, given only as its imprint; the pose error in mm and the final imprint's error. Also what
+`reproduce rod` measures and prints (Tables 2 and 6)."""
 from __future__ import annotations
 
 import time
@@ -9,7 +9,7 @@ import time
 import numpy as np
 import torch
 
-from ..control import LQR
+from ..control import LQR, WEIGHTS_NOTE, unpack_weights
 from ..data import Trajectories
 from ..envs import make_env
 from ..envs.rod import SENSORS, RodGrasp
@@ -18,7 +18,7 @@ from ..ideal import alike, ideal_control_trials
 from ..models.latent_models import KINDS
 from ..parallel import run_jobs
 from ..analysis.chart import chart_metrics
-from ..recipes import pretrained, recipe_chart_measure, recipe_data, training_seeds
+from ..recipes import pretrained, recipe_chart_measure, recipe_data, recipe_weights, training_seeds
 from ..results import by_method, contrasts
 from ..settings import check_count
 from ..tables import CHART_NOTE, NAMES, chart_table, differences_table, error_table, sci, seeds_note, spread
@@ -37,18 +37,20 @@ def check_world(env, name: str = "env") -> None:
 # The trials' seed must be one no data part uses: collect draws a part's first states from
 # default_rng(its seed) as starts_and_goals draws the starts, so seed 0 gave the first training
 # trajectories' starts (ROD_DATA: train 0, test 1), each with its own codebook entry.
-TABLE2 = {"n_trials": 50, "steps": 20, "r": 0.1, "seed": 2}
+TABLE2 = {"n_trials": 50, "steps": 20, "seed": 2}
 TABLE2_QUICK = {**TABLE2, "n_trials": 10}      # `reproduce rod --quick`: a smoke run, not the protocol
 COORDINATES, ACTIONS = ("x", "y", "theta"), ("u_x", "u_y", "u_theta")   # the pose's and the action's dimensions
 TOLERANCE_MM = 5.0                  # a trial that ends within this of the goal reached it
 
 
-def lqr_trials(env, model, n_trials: int = TABLE2["n_trials"], steps: int = TABLE2["steps"], r: float = TABLE2["r"],
-               seed: int = TABLE2["seed"], starts=None, tracker: TrackerConfig = TRACKER) -> Trials:
+def lqr_trials(env, model, n_trials: int = TABLE2["n_trials"], steps: int = TABLE2["steps"], r: float = 0.1,
+               seed: int = TABLE2["seed"], starts=None, tracker: TrackerConfig = TRACKER, weights=None) -> Trials:
     """Table 2's trials of `model` on the rod world `env` (any sensor and rod, the model
     trained for that sensor): from random starts, or the given `starts` (m, 3), the latents
-    tracked by `tracker`."""
-    return control_trials(env, model, LQR(model, r=r), n_trials, steps, seed, starts, tracker)
+    tracked by `tracker`, the latent LQR weighted by `weights` (Q, R) (the tables pass
+    recipe_weights) or else by Q = I, R = r I."""
+    Q, R = unpack_weights(weights)
+    return control_trials(env, model, LQR(model, Q=Q, R=R, r=r), n_trials, steps, seed, starts, tracker)
 
 
 def imprint_errors(env, trials: Trials) -> np.ndarray:
@@ -123,11 +125,11 @@ def model_row(model, sensor: str, test, control: dict = TABLE2) -> dict:
     """One trained model's numbers: prediction errors on `test`, and on every rod each trial's
     (`control`'s trials, Table 2's protocol by default) final pose error (("pose", diameter),
     mm) and imprint error (("imprint", diameter))."""
-    errors = prediction_errors(model, test)
+    errors, weights = prediction_errors(model, test), recipe_weights(f"rod_{sensor}", model)
     row = {"reconstruction": errors["reconstruction"], **{("prediction", h): errors[h] for h in HORIZONS}}
     for diameter in DIAMETERS:
         env = make_env("rod", sensor=sensor, rod_diameter_mm=diameter)
-        trials = lqr_trials(env, model, **control)
+        trials = lqr_trials(env, model, **control, weights=weights)
         row[("pose", diameter)], row[("imprint", diameter)] = trials.errors, imprint_errors(env, trials)
     return row
 
@@ -230,7 +232,8 @@ def table2_tables(results: dict) -> str:
     control = results["control"]
     two = "{:.2f}".format
     parts = [f"Ours (paper). {seeds_note(results)} Means over {control['n_trials']} trials of {control['steps']} LQR "
-             "steps from random starts to the goal pose (paper: 20 trials); models trained on the 20 mm rod only."]
+             f"steps ({WEIGHTS_NOTE}) from random starts to the goal pose (paper: 20 trials); models trained on "
+             "the 20 mm rod only."]
     for sensor, methods in results["methods"].items():
         parts += [f"## Table 2, {sensor}: final pose error [mm]",
                   rod_table(results, sensor, "pose", PAPER_TABLE2, two),
