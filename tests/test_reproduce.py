@@ -91,6 +91,8 @@ def test_outputs_checked_before_any_work(tmp_path):
         run("moving-block", quick=True, out=a_file, json_path=None)
     with pytest.raises(ValueError, match="--json: the folder"):
         run("rod", quick=True, out=None, json_path=tmp_path / "missing" / "r.json")
+    with pytest.raises(ValueError, match="--json: the folder"):
+        run("rod", quick=True, out=tmp_path / "figures", json_path=tmp_path / "missing" / "r.json")
     with pytest.raises(ValueError, match="--json must be a file name"):
         run("rod", quick=True, out=None, json_path=tmp_path)
 
@@ -103,11 +105,12 @@ def test_unknown_task():
 
 
 def test_quick_run_writes_table_json_and_figures(tmp_path, capsys):
-    assert main(["reproduce", "moving-block", "--quick", "--no-progress", "--out", str(tmp_path),
-                 "--json", str(tmp_path / "table1.json")]) == 0
+    out = tmp_path / "out"      # not there yet, as in a fresh checkout: the README's main command
+    assert main(["reproduce", "moving-block", "--quick", "--no-progress", "--out", str(out),
+                 "--json", str(out / "table1.json")]) == 0
     printed = capsys.readouterr().out
     assert "| VAD (ours) |" in printed and "MPC Pose Error Mean" in printed and "full window" in printed
-    numbers = json.loads((tmp_path / "table1.json").read_text())
+    numbers = json.loads((out / "table1.json").read_text())
     assert numbers["quick"] is True and set(numbers["methods"]) == {"ae", "e2c", "ad", "vad"} and numbers["seeds"] == [0]
     for method in numbers["methods"].values():
         errors, stats = method["per_seed"]["0"]["lqr"], method["summary"]["lqr"]
@@ -115,7 +118,7 @@ def test_quick_run_writes_table_json_and_figures(tmp_path, capsys):
         assert stats["median"] == stats["mean"] == pytest.approx(np.mean(errors)) and stats["low"] <= stats["mean"] <= stats["high"]
     assert set(numbers["differences"]["lqr"]) == {"ae", "e2c", "ad"} and "_figures" not in numbers
     for name in ("moving_block_latents.png", "moving_block_control.png"):
-        assert (tmp_path / name).stat().st_size > 1000
+        assert (out / name).stat().st_size > 1000
 
 
 def test_quick_latent_analysis(tmp_path, capsys):

@@ -16,15 +16,18 @@ from .settings import check_count
 
 def check_outputs(out, json_path) -> None:
     """ValueError naming the argument, before any work, when a folder for figures or a JSON
-    file could not be written where asked."""
+    file could not be written where asked. The JSON file's folder must exist or be `out`,
+    which `run` creates."""
     if out is not None and Path(out).exists() and not Path(out).is_dir():
         raise ValueError(f"--out must be a folder for the figures, but {out} is a file")
     if json_path is not None:
         path = Path(json_path)
         if path.is_dir():
             raise ValueError(f"--json must be a file name, but {json_path} is a folder")
-        if not path.parent.is_dir():
-            raise ValueError(f"--json: the folder {path.parent} of {json_path} does not exist")
+        in_out = out is not None and path.parent.resolve() == Path(out).resolve()
+        if not path.parent.is_dir() and not in_out:
+            raise ValueError(f"--json: the folder {path.parent} of {json_path} does not exist "
+                             f"(and is not the --out folder)")
 
 
 def check_run(task: str, out, json_path, jobs: int, quick: bool = False, docs=None) -> None:
@@ -53,12 +56,13 @@ def run(task: str, quick: bool, out, json_path, progress: bool = True, jobs: int
     chosen = tasks()[task]
     results = chosen.measure(quick=quick, progress=progress, **({"jobs": jobs} if chosen.parallel else {}))
     print(chosen.tables(results))
-    if out is not None and chosen.figures is not None:
-        matplotlib.use("Agg")
+    if out is not None:
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
-        for path in chosen.figures(results, out):
-            print(f"wrote {path}")
+        if chosen.figures is not None:
+            matplotlib.use("Agg")
+            for path in chosen.figures(results, out):
+                print(f"wrote {path}")
     if json_path is not None:
         with atomic_write(json_path, "w") as file:
             json.dump(public(results), file, indent=2)
