@@ -160,10 +160,10 @@ def recipe_weights(name: str, model: LatentModel, r: float = control.PROTOCOL_R)
     if model.world != WorldSpec.of(recipe_env(name)):
         raise ValueError(f"model: its world is {model.world}, not recipe {name!r}'s")
     train = recipe_part(name, "train")
-    latents = training_latents(model, train)
-    if len(latents) != len(training_states(train)):
+    latents, n_entries = training_latents(model, train), len(training_states(train))
+    if len(latents) != n_entries:
         raise ValueError(f"model: its codebook holds {len(latents)} entries, recipe {name!r} trains "
-                         f"{len(training_states(train))}: it was not trained on this recipe's data")
+                         f"{n_entries}: it was not trained on this recipe's data")
     return control.spread_weights(latents, model.action_low, model.action_high, r)
 
 
